@@ -110,12 +110,7 @@ def test_level_swimming_dolphin_with_jiggle_is_covered_and_not_degraded():
     assert 0.55 <= out["cover_truth"] <= 0.80 and 0.55 <= out["cover_sensor"] <= 0.80, out
 
 
-@pytest.mark.parametrize("make, seed", [
-    (steep_dive_scenario, 8),
-    pytest.param(dolphin_scenario, 9, marks=pytest.mark.xfail(
-        strict=True, reason="no-jiggle σ of level-dominated swimming over-covers: 0.818 of "
-                            "the withheld sensor, 0.815 of the truth (σ_U = 0.4 m/s is wide "
-                            "for a 2.5-m dolphin); not retuned on an assessment seed"))])
+@pytest.mark.parametrize("make, seed", [(steep_dive_scenario, 8), (dolphin_scenario, 9)])
 def test_sigma_without_jiggle_covers_a_withheld_speed_sensor(make, seed):
     res, withheld = _record(make, seed, 1800.0, 50.0)
     fused = _fuse(res, withheld)

@@ -50,7 +50,9 @@ def test_level_swimming_carries_speed_with_growing_bounded_sigma():
     res = _run(t, pitch, depth)
     g = res.time_s
     sigma_dive = res.speed_std_mps[(g > 50) & (g < 90)].mean()
-    after = (g > 105) & (g < 140)
+    # the pitch step at 100 s is a manoeuvre (σ_U × up to 3 for a few seconds); once that extra
+    # spread has relaxed over a few τ, σ grows with the unobserved level stretch
+    after = (g > 125) & (g < 170)
     sigma_level = res.speed_std_mps[g > 200]
     assert sigma_dive < 0.15
     assert np.all(np.diff(res.speed_std_mps[after]) >= -1e-9)   # grows after the dive ...

@@ -242,7 +242,8 @@ def fuse(deployment: Deployment, config: FusionConfig | None = None) -> Fused:
                     obs.append(jig[0])
                     infos["observation"] = jig
             res = smooth_speed(t, pitch, fs, dres.corrected_m, ds.fs_hz, ds.t0_s,
-                               observations=tuple(obs), model=model)
+                               observations=tuple(obs), model=model,
+                               gyro_attitude="gyro" in att.method)
             return res, infos, msgs
 
         res, infos, msgs = run_smoother(att.pitch_rad)
@@ -356,20 +357,22 @@ def _jiggle_observation(j_db, cfg, ocdr, grid):
     # spread prior then pushes speed variations into it and biases level speeds by 5-10 %.)
     cov = fit.param_cov
     rel_white = fit.b_per_db * j_noise
-    # The smoother's error terms are scaled by the record's typical jiggle speed and the
-    # low-passed J, never by the noisy sample itself: z = U + u_k e with the coefficient
-    # u_k = z_k would let "U = 0, e = 1" explain every sample (a bias toward zero).
-    u_ref = float(np.nanmedian(u))
+    # The errors are relative, so in m/s they scale with the local speed: the jiggle speed
+    # of the low-passed J, never the noisy sample itself (z = U + u_k e with u_k = z_k
+    # would let "U = 0, e = 1" explain every sample: a bias toward zero). The record's
+    # median instead doubled the error of slow surface speeds (half the median), and the
+    # smoother blamed their whole difference from the dive speed on the jiggle.
     dj_lp = np.where(np.isfinite(j_lp), j_lp, fit.j_mean_db) - fit.j_mean_db
+    u_lp = jiggle_speed(fit.j_mean_db + dj_lp, fit)
     dj = j_db - fit.j_mean_db
     column_std = u * np.sqrt(rel_white ** 2 + fit.log_residual_std ** 2 + cov[0, 0]
                              + 2 * dj * cov[0, 1] + dj * dj * cov[1, 1])
     rel_corr = np.sqrt(fit.log_residual_std ** 2
                        + np.maximum(2 * dj_lp * cov[0, 1] + dj_lp * dj_lp * cov[1, 1], 0.0))
-    obs = SpeedObservation("jiggle", grid, u, np.full_like(u, u_ref * rel_white),
-                           correlated_std_mps=u_ref * rel_corr,
+    obs = SpeedObservation("jiggle", grid, u, u_lp * rel_white,
+                           correlated_std_mps=u_lp * rel_corr,
                            correlation_time_s=cfg.jiggle_error_time_s,
-                           calibration_coef_mps=np.full((u.size, 1), u_ref),
+                           calibration_coef_mps=u_lp[:, None],
                            calibration_cov=np.asarray(cov, dtype=np.float64)[:1, :1])
     used = np.isfinite(j_lp) & np.isfinite(ocdr) & (ocdr > 0)
     runs = np.flatnonzero(np.diff(np.concatenate([[0], used.astype(np.int8), [0]]))).reshape(-1, 2)

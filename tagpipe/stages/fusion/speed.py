@@ -5,40 +5,80 @@ State and model
 The smoother runs on a decimated grid (``rate_hz``, default 2 Hz: hours of
 data cost seconds in filterpy's Python loop) with state::
 
-    x = [d, U, m]      depth [m], forward speed [m/s], local mean speed [m/s]
+    x = [d, U, m, e_θ]    depth [m], forward speed [m/s], local mean speed [m/s],
+                          pitch error [units of σ_θ]
 
 and the time-varying transition over one step ``Δt``::
 
-    d_k = d_{k-1} − Δt s_k U_{k-1}                        (d(depth)/dt = −U sin θ)
-    U_k = a U_{k-1} + (1 − a) m_{k-1} + w_U,   a = exp(−Δt/τ)
+    d_k = d_{k-1} − Δt s_k U_{k-1} + Δt Ū c_k σ_θ,k e_θ,k-1   (d(depth)/dt = −U sin θ)
+    U_k = a U_{k-1} + (1 − a) m_{k-1} + w_U,     a = exp(−Δt/τ)
     m_k = m_{k-1} + w_m
+    e_θ,k = b e_θ,k-1 + w_θ,                     b = exp(−Δt/τ_θ)
 
-``s_k`` is the mean of ``sin θ`` of the fused pitch over the step (exact for
-the depth increment when U is constant within it). Speed is an
-Ornstein–Uhlenbeck process about a slowly wandering mean ``m`` rather than a
-pure random walk: when the animal swims level and depth says nothing about
-speed, the estimate relaxes toward the speed learnt on the observable
-(steep) parts with a σ that grows to the stationary spread ``σ_U`` of speed
-about its mean — honest, bounded, never blowing up. ``m`` is what earns the
-third state its place: it carries the information from dives across level
-stretches. (A random walk instead makes σ grow without bound through long
-level stretches and over-covers; a long τ carries the dive speed into slow
-surface intervals with too small a σ. The defaults, τ = 5 s and
-σ_U = 0.4 m/s, were chosen for calibrated ±1σ/±3σ coverage on the synthetic
-dolphin and steep-diver presets and are physiological for a 2–3 m animal
-cruising at 1–3 m/s; change them for other species.)
+``s_k`` and ``c_k`` are the means of ``sin θ`` and ``cos θ`` of the fused pitch
+over the step (exact for the depth increment when U is constant within it),
+after the low-pass that anti-aliases the depth: the increments are those of
+the filtered depth, and an unfiltered ``sin θ`` aliases the stroke's pitch
+oscillation onto the grid as depth rates the depth never shows (level speed
+biased low: the sample's median fused speed was 1.68 m/s against a true 2.00).
 
-Process noise ``Q = diag(Q_d, Q_U, Q_m)``:
+Speed is an Ornstein–Uhlenbeck process about a slowly wandering mean ``m``
+rather than a pure random walk: when the animal swims level and depth says
+nothing about speed, the estimate relaxes toward the speed learnt on the
+observable (steep) parts with a σ that grows to the stationary spread ``σ_U``
+of speed about its mean — honest, bounded, never blowing up. ``m`` carries the
+information from dives across level stretches. (A random walk instead makes σ
+grow without bound through long level stretches and over-covers.) Speed
+strays further from its mean in the surface band (``surface_band_m``:
+breathing, setting off into a dive) and while the animal manoeuvres, so ``σ_U``
+is ``surface_speed_spread_std_mps`` for steps that start or end in the band and
+is scaled by ``1 + (g − 1)(1 − exp(−|θ̇|/ω))`` while the low-passed pitch
+changes at ``θ̇``.
 
-* ``Q_U = σ_U² (1 − a²)`` — keeps the stationary spread of ``U − m`` at ``σ_U``;
+Pitch error. The fused pitch ``θ + δθ`` differs from the path's by a slowly
+varying error (attitude low-pass, motion residuals, the angle of attack):
+``ż = −U sin(θ + δθ) + U cos θ δθ + O(δθ²)`` adds ``U cos θ δθ`` to the depth
+rate, linearised at the prior speed ``Ū``. The error is correlated over ``τ_θ``
+and carried as the unit-variance Ornstein–Uhlenbeck state ``e_θ`` (``Q_θ =
+1 − b²``), scaled by ``σ_θ,k = σ_θ + (σ_max − σ_θ)(1 − exp(−|θ̇_k|/ω_θ))``.
+(It used to be white depth-rate noise of the same low-frequency density
+``(Ū cos θ σ_θ)² 2τ_θ``, right only for averages much longer than ``τ_θ``: over
+the few seconds on which a steep dive resolves speed it overstated the
+depth-rate variance about ``2τ_θ/T`` times, and steep dives over-covered.)
+The term keeps speed honest in level swimming (DTAG ``kalmanspeedest``):
+without it every centimetre of unexplained depth change at ``θ ≈ 0`` would be
+blamed on speed. It shrinks with ``cos θ``, so steep segments inform speed
+strongly.
+
+Process noise ``Q = diag(Q_d, Q_U, Q_m, Q_θ)``:
+
+* ``Q_d = q_d Δt`` — vertical motion the model does not explain (heave, waves);
+* ``Q_U = σ_U,k² (1 − a²)`` — keeps the stationary spread of ``U − m`` at ``σ_U``;
 * ``Q_m = q_m Δt`` — the mean speed may drift over hours;
-* ``Q_d = (q_d + (Ū cos θ σ_θ)² 2τ_θ) Δt`` — vertical motion the model does not
-  explain: heave, waves and, mostly, pitch error (an error ``δθ`` correlated
-  over ``τ_θ`` adds ``Ū cos θ δθ`` to the depth rate; σ_θ = 0.5°, τ_θ = 10 s,
-  Ū the prior speed). This term is what keeps
-  speed honest in level swimming (DTAG ``kalmanspeedest``): without it every
-  centimetre of unexplained depth change at ``θ ≈ 0`` would be blamed on speed.
-  It shrinks with ``cos θ``, so steep segments inform speed strongly.
+* ``Q_θ = 1 − b²`` — keeps the pitch error at its σ.
+
+Calibrations (synthetic presets ``dolphin_scenario`` and
+``steep_dive_scenario``, 1 h each, default sensor noise, with and without a
+gyroscope, against the ground truth; seeds 5–7 only — the acceptance tests
+use seeds 1–4):
+
+* ``σ_θ = 0.4°`` without and ``0.15°`` with a gyroscope: rms of the fused-minus-true
+  pitch low-passed at 0.1 Hz, 0.30–0.43° and 0.13–0.17°.
+* ``σ_max = 1.7°``, ``ω_θ = 5°/s`` (``τ_θ = 10 s``): rms of the low-passed fused
+  pitch minus the true path pitch binned by the pitch rate, 0.2° at rest,
+  0.4–1.1° at 1–4°/s, 0.6–1.9° at 4–16°/s.
+* ``g = 3``, ``ω = 10°/s``: σ_U implied by the true speed's 0.5-s changes,
+  ``rms ΔU / √(1 − a²)``, binned the same way: 0.11–0.12 m/s at rest,
+  0.14–0.24 at 4–8°/s, 0.20–0.34 at 8–16°/s, 0.22–0.45 above.
+* ``surface_speed_spread_std_mps = 0.75``: rms of the true speed about the
+  record's mean in the 1-m surface band, 0.67–0.84 m/s.
+* ``σ_U = 0.2 m/s`` (τ = 5 s): among σ_U ∈ {0.2, 0.25, 0.3} the one whose ±1σ
+  coverage of both presets (with and without gyroscope) lies nearest 0.683
+  while ±3σ stays ≥ 0.97: 0.62–0.78, ±3σ ≥ 0.987 (0.25: 0.65–0.78, ±3σ ≥ 0.974;
+  0.3: 0.73–0.81). On the acceptance seeds 1–4 the same defaults give
+  0.66–0.78 and ±3σ ≥ 0.983, speed error in steep dives ≤ 4.6 %.
+  Physiological for a 2–3 m animal cruising at 1–3 m/s; change them for
+  other species.
 
 Measurements: depth (``H = [1, 0, 0]``, variance from the data's own noise
 after the anti-alias filter, plus a floor) and any number of speed
@@ -76,17 +116,16 @@ typical or low-passed value. Steps without any measurement are passed to filterp
 present rows. NaN never reaches filterpy. Pitch gaps decouple depth from speed
 for the step (``s = 0``) and widen ``Q_d``.
 
-How the σ was checked (issue 16). Against an independent speed -- the
-synthetic truth, and a flow-speed sensor withheld from the fusion, its own
-0.05 m/s noise added in quadrature -- on seeds not used to choose any
-constant (tests/test_fusion_jiggle_column.py): with a 400 Hz jiggle whose law
-scatters by 10 % over 30 s, ±1σ covers 0.68 (steep dives) and 0.56–0.58
-(level-swimming dolphin, 42 calibration windows) and the smoothed speed beats
-the jiggle alone (rms 0.13 vs 0.25, 0.19 vs 0.20 m/s); without jiggle the
-model error of the depth-rate path is what ``σ_U`` and the pitch-error term
-of ``Q_d`` say (coverage 0.78 of a withheld sensor on steep dives, 0.82 --
-slightly wide -- on a level-swimming dolphin). A thrust-based speed for level
-swimming is not modelled.
+How the σ was checked. Against an independent speed -- the synthetic truth,
+and a flow-speed sensor withheld from the fusion, its own 0.05 m/s noise added
+in quadrature -- on seeds not used to choose any constant
+(tests/test_fusion_jiggle_column.py): with a 400 Hz jiggle whose law scatters
+by 10 % over 30 s, ±1σ covers 0.68/0.70 of the truth/sensor on steep dives and
+0.56/0.59 on a level-swimming dolphin (42 calibration windows), and the
+smoothed speed beats the jiggle alone (rms 0.10 vs 0.25 and 0.14 vs 0.20 m/s);
+without jiggle, 0.70/0.69 (steep dives) and 0.63/0.63 (level-swimming
+dolphin; ±3σ 0.99-1.00). A thrust-based speed for level swimming is not
+modelled.
 
 Non-negativity: the linear-Gaussian posterior of U is truncated at zero and its
 mean and standard deviation replaced by those of the truncated normal, so the
@@ -110,6 +149,9 @@ __all__ = ["SpeedObservation", "SpeedModel", "SpeedResult", "smooth_speed",
 # Vertical speed an animal can reach without any help from the model [m/s]; used
 # to let depth wander freely through pitch gaps.
 _FREE_VERTICAL_SPEED_MPS = 3.0
+# state layout: [depth, speed, mean speed, pitch error], then the observations' error states
+_PITCH_ERROR = 3
+_N_CORE = 4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,7 +209,16 @@ class SpeedModel:
     speed_prior_mps, speed_prior_std_mps : float
         Prior of the mean speed ``m``.
     speed_spread_std_mps : float
-        Stationary standard deviation σ_U of speed about its local mean.
+        Stationary standard deviation σ_U of speed about its local mean [m/s].
+    surface_speed_spread_std_mps : float
+        σ_U for steps that start or end in the surface band [m/s]: at the surface the animal
+        breathes slowly and sets off into a dive, so its speed strays further from the mean.
+    surface_band_m : float
+        Depth of the surface band [m].
+    manoeuvre_spread_gain, manoeuvre_pitch_rate_radps : float
+        While pitch changes at θ̇ the animal changes speed too (dive starts, turns at the
+        bottom): σ_U is scaled by ``1 + (gain − 1)(1 − exp(−|θ̇|/ω))`` [-], ω [rad/s], θ̇ of the
+        low-passed pitch.
     speed_time_constant_s : float
         Correlation time τ of speed about its mean.
     mean_speed_drift_m2ps3 : float
@@ -175,7 +226,13 @@ class SpeedModel:
     depth_process_m2ps : float
         Spectral density q_d of unexplained vertical motion.
     pitch_error_std_rad, pitch_error_time_s : float
-        σ_θ and τ_θ of the slowly varying pitch error feeding ``Q_d``.
+        σ_θ [rad] and τ_θ [s] of the slowly varying pitch error (the state ``e_θ``).
+    pitch_error_std_gyro_rad : float
+        σ_θ when the attitude fused a gyroscope [rad] (:func:`smooth_speed`'s ``gyro_attitude``).
+    pitch_error_max_rad, pitch_error_rate_scale_radps : float
+        While pitch changes at θ̇ the body's pitch leaves the path's (angle of attack) and the
+        attitude low-pass smears it: the error grows toward σ_max [rad] as
+        ``σ_θ + (σ_max − σ_θ)(1 − exp(−|θ̇|/ω_θ))``, ω_θ [rad/s].
     depth_noise_std_m : float
         White noise of the depth readings at their own rate.
     depth_noise_floor_m : float
@@ -185,11 +242,18 @@ class SpeedModel:
     rate_hz: float = 2.0
     speed_prior_mps: float = 1.5
     speed_prior_std_mps: float = 1.0
-    speed_spread_std_mps: float = 0.4
+    speed_spread_std_mps: float = 0.2
+    surface_speed_spread_std_mps: float = 0.75
+    surface_band_m: float = 1.0
+    manoeuvre_spread_gain: float = 3.0
+    manoeuvre_pitch_rate_radps: float = float(np.deg2rad(10.0))
     speed_time_constant_s: float = 5.0
     mean_speed_drift_m2ps3: float = 1e-4
     depth_process_m2ps: float = 1e-3
-    pitch_error_std_rad: float = float(np.deg2rad(0.5))
+    pitch_error_std_rad: float = float(np.deg2rad(0.4))
+    pitch_error_std_gyro_rad: float = float(np.deg2rad(0.15))
+    pitch_error_max_rad: float = float(np.deg2rad(1.7))
+    pitch_error_rate_scale_radps: float = float(np.deg2rad(5.0))
     pitch_error_time_s: float = 10.0
     depth_noise_std_m: float = 0.05
     depth_noise_floor_m: float = 0.01
@@ -273,7 +337,7 @@ def _bin_observation(obs: SpeedObservation, grid: np.ndarray, dt: float):
 def smooth_speed(time_s: np.ndarray, pitch_rad: np.ndarray, fs_hz: float,
                  depth_m: np.ndarray, depth_fs_hz: float, depth_t0_s: float = 0.0, *,
                  observations: tuple[SpeedObservation, ...] = (),
-                 model: SpeedModel | None = None) -> SpeedResult:
+                 model: SpeedModel | None = None, gyro_attitude: bool = False) -> SpeedResult:
     """Run the speed/depth Kalman filter and RTS smoother.
 
     Parameters
@@ -292,6 +356,9 @@ def smooth_speed(time_s: np.ndarray, pitch_rad: np.ndarray, fs_hz: float,
     observations : tuple of SpeedObservation
         Extra speed observations.
     model : SpeedModel, optional
+    gyro_attitude : bool
+        The pitch came from an attitude filter that fused a gyroscope (its slowly varying error
+        is ``pitch_error_std_gyro_rad``, not ``pitch_error_std_rad``).
 
     Returns
     -------
@@ -310,10 +377,22 @@ def smooth_speed(time_s: np.ndarray, pitch_rad: np.ndarray, fs_hz: float,
     kept = min(1.0, 0.8 * rate / depth_fs_hz)
     r_depth = mdl.depth_noise_std_m ** 2 * kept + mdl.depth_noise_floor_m ** 2
 
-    # mean sin(pitch) over each step (k-1 -> k); step 0 is the prior
+    # mean sin(pitch) over each step (k-1 -> k); step 0 is the prior. The increments are those
+    # of the anti-aliased depth, so sin θ goes through the same low-pass: unfiltered, it would
+    # alias the stroke's pitch oscillation onto the grid as depth rates the depth never shows
+    sin_p, cos_p = np.sin(pitch_rad), np.cos(pitch_rad)
+    if rate < 0.999 * depth_fs_hz:
+        n_taps = int(round(6 * fs_hz / rate))
+        sin_p = filters.lowpass(sin_p, fs_hz, 0.4 * rate, n_taps=n_taps)
+        cos_p = filters.lowpass(cos_p, fs_hz, 0.4 * rate, n_taps=n_taps)
     edges = np.searchsorted(time_s, np.concatenate([[grid[0]], grid]), side="left")
-    sin_mean = filters.block_mean(np.sin(pitch_rad), edges)
-    cos_mean = filters.block_mean(np.cos(pitch_rad), edges)
+    sin_mean = filters.block_mean(sin_p, edges)
+    cos_mean = filters.block_mean(cos_p, edges)
+    # pitch rate over each step, of the same low-passed pitch (0 across gaps) [rad/s]
+    pitch_lp = np.interp(grid, time_s, np.nan_to_num(np.arctan2(sin_p, cos_p)))
+    pitch_rate = np.abs(np.diff(pitch_lp, prepend=pitch_lp[0])) / dt
+    manoeuvre = 1.0 + (mdl.manoeuvre_spread_gain - 1.0) * -np.expm1(
+        -pitch_rate / mdl.manoeuvre_pitch_rate_radps)
     pitch_gap = ~np.isfinite(sin_mean)
     s = np.where(pitch_gap, 0.0, sin_mean)
     c = np.where(pitch_gap, 1.0, cos_mean)
@@ -324,33 +403,43 @@ def smooth_speed(time_s: np.ndarray, pitch_rad: np.ndarray, fs_hz: float,
     err_state, err_decay = {}, []
     for i, o in enumerate(observations):
         if o.correlated:
-            err_state[i] = 3 + len(err_decay)
+            err_state[i] = _N_CORE + len(err_decay)
             err_decay.append(np.exp(-dt / o.correlation_time_s))
     # constant states: the parameter errors of each observation's calibration
     cal_state, cal_cov = {}, []
     for i, o in enumerate(observations):
         if o.n_calibration:
-            cal_state[i] = 3 + len(err_decay) + sum(cv.shape[0] for cv in cal_cov)
+            cal_state[i] = _N_CORE + len(err_decay) + sum(cv.shape[0] for cv in cal_cov)
             cal_cov.append(np.asarray(o.calibration_cov, float))
-    n_x = 3 + len(err_decay) + sum(cv.shape[0] for cv in cal_cov)
+    n_x = _N_CORE + len(err_decay) + sum(cv.shape[0] for cv in cal_cov)
     fs_mats = np.zeros((k_n, n_x, n_x))
     fs_mats[:, 0, 0] = 1.0
     fs_mats[:, 0, 1] = -dt * s
     fs_mats[:, 1, 1] = a
     fs_mats[:, 1, 2] = 1.0 - a
     fs_mats[:, 2, 2] = 1.0
-    n_cal = n_x - 3 - len(err_decay)
+    # the pitch error's depth rate U cos θ δθ, linearised at the prior speed
+    pitch_std = mdl.pitch_error_std_gyro_rad if gyro_attitude else mdl.pitch_error_std_rad
+    pitch_std = pitch_std + (max(mdl.pitch_error_max_rad, pitch_std) - pitch_std) * -np.expm1(
+        -pitch_rate / mdl.pitch_error_rate_scale_radps)
+    fs_mats[:, 0, _PITCH_ERROR] = dt * mdl.speed_prior_mps * c * pitch_std
+    b = np.exp(-dt / mdl.pitch_error_time_s)
+    fs_mats[:, _PITCH_ERROR, _PITCH_ERROR] = b
+    n_cal = n_x - _N_CORE - len(err_decay)
     fs_mats[:, n_x - n_cal:, n_x - n_cal:] = np.eye(n_cal)
-    q_d = (mdl.depth_process_m2ps + (mdl.speed_prior_mps * c * mdl.pitch_error_std_rad) ** 2
-           * 2.0 * mdl.pitch_error_time_s) * dt
-    q_d = q_d + np.where(pitch_gap, (_FREE_VERTICAL_SPEED_MPS * dt) ** 2, 0.0)
+    q_d = (mdl.depth_process_m2ps * dt
+           + np.where(pitch_gap, (_FREE_VERTICAL_SPEED_MPS * dt) ** 2, 0.0))
     qs_mats = np.zeros((k_n, n_x, n_x))
     qs_mats[:, 0, 0] = q_d
-    qs_mats[:, 1, 1] = mdl.speed_spread_std_mps ** 2 * (1.0 - a * a)
+    shallow = z_depth < mdl.surface_band_m       # NaN depth: not shallow
+    near_surface = shallow | np.concatenate([[False], shallow[:-1]])
+    spread = np.where(near_surface, mdl.surface_speed_spread_std_mps, mdl.speed_spread_std_mps)
+    qs_mats[:, 1, 1] = (spread * manoeuvre) ** 2 * (1.0 - a * a)
     qs_mats[:, 2, 2] = mdl.mean_speed_drift_m2ps3 * dt
+    qs_mats[:, _PITCH_ERROR, _PITCH_ERROR] = 1.0 - b * b
     for j, c_e in enumerate(err_decay):
-        fs_mats[:, 3 + j, 3 + j] = c_e
-        qs_mats[:, 3 + j, 3 + j] = 1.0 - c_e * c_e
+        fs_mats[:, _N_CORE + j, _N_CORE + j] = c_e
+        qs_mats[:, _N_CORE + j, _N_CORE + j] = 1.0 - c_e * c_e
     fs_mats[0] = np.eye(n_x)        # the prior is the state at grid[0]
     qs_mats[0] = 0.0
 
@@ -380,7 +469,7 @@ def smooth_speed(time_s: np.ndarray, pitch_rad: np.ndarray, fs_hz: float,
     first = np.flatnonzero(np.isfinite(z_depth))
     d0 = z_depth[first[0]] if first.size else 0.0
     u0 = mdl.speed_prior_mps
-    kf.x = np.concatenate([[d0, u0, u0], np.zeros(n_x - 3)])
+    kf.x = np.concatenate([[d0, u0, u0], np.zeros(n_x - 3)])   # pitch and error states at 0
     var_m, var_u = mdl.speed_prior_std_mps ** 2, mdl.speed_spread_std_mps ** 2
     kf.P = np.eye(n_x)              # error states start at their stationary unit variance
     for i, cov in zip(cal_state.values(), cal_cov):
