@@ -18,6 +18,7 @@ quasi-steady lift); the parameter file's ``fluke_unsteady.model`` unless the cal
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +31,7 @@ from tagpipe.model.fluke.spring import BallVertebraSpring
 from tagpipe.model.body.hydro import BodyHydro
 from tagpipe.model.body.lifting import LiftingSurface
 from tagpipe.model.body.morphology import Morphology, build_morphology
+from tagpipe.model.errors import ModelInputError
 from tagpipe.model.params import ModelParams
 
 __all__ = ["SwimmerModel", "Evaluation", "build_swimmer", "evaluate", "mass_matrix_and_bias",
@@ -84,6 +86,25 @@ class SwimmerModel:
     def n_free(self) -> int:
         """Number of free coordinates 4 + N_η."""
         return 4 + self.chain.n_modes
+
+    def with_drag_factor(self, factor: float) -> "SwimmerModel":
+        """This swimmer with its body's resistive drag × ``factor`` [-]: the skin friction's form
+        factor and the cross-flow drag coefficient scaled, geometry, inertia, fins and fluke
+        shared, nothing rebuilt.
+
+        The tag-driven run's outer loop carries a deployment's drag factor with it: the friction
+        line, form factor and cross-flow coefficient are the least certain part of an active
+        animal's drag.
+        """
+        factor = float(factor)
+        if not (np.isfinite(factor) and factor > 0):
+            raise ModelInputError(f"drag factor must be finite and > 0, got {factor!r}")
+        if factor == 1.0:
+            return self
+        hb = self.hydro
+        hydro = dataclasses.replace(hb, form_factor=hb.form_factor * factor,
+                                    crossflow_drag_coefficient=hb.crossflow_drag_coefficient * factor)
+        return dataclasses.replace(self, hydro=hydro)
 
     def elastic_energy_J(self, q_free: np.ndarray, frequency_hz) -> np.ndarray:
         """Ball-vertebra spring + blade strain energy for free coordinates (B, 4 + N) [J]."""

@@ -92,7 +92,9 @@ def test_one_absurd_segment_flags_only_its_strokes(record):
     for name in te.MODEL_COLUMNS:
         col, col_ref = np.asarray(tab.columns[name]), np.asarray(ref.columns[name])
         assert np.all(np.isnan(col[touches])), name
-        np.testing.assert_allclose(col[~touches], col_ref[~touches], rtol=1e-12, atol=0,
+        # stroke means come from one cumulative sum over the record, so the invalid segment's
+        # samples change the rounding of the later strokes' means (measured 2e-12)
+        np.testing.assert_allclose(col[~touches], col_ref[~touches], rtol=1e-9, atol=0,
                                    equal_nan=True, err_msg=name)
     # never a NaN without a flag
     for name in ("thrust_power_W", "joint_power_W", "positive_work_J", "model_speed_mps"):

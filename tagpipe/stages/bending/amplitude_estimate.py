@@ -209,8 +209,8 @@ class AmplitudeEstimate:
 
 
 def smooth_amplitudes(tag_scale, tag_scale_std, speed_rel_std, new_bout, *, prior_std: float,
-                      correlation: float, speed_balance_std: float) -> tuple:
-    """RTS-smoothed a − 1 over the strokes (module docstring).
+                      correlation: float, speed_balance_std: float, centre: float = 1.0) -> tuple:
+    """RTS-smoothed a − centre over the strokes (module docstring).
 
     Parameters
     ----------
@@ -222,6 +222,10 @@ def smooth_amplitudes(tag_scale, tag_scale_std, speed_rel_std, new_bout, *, prio
         The stroke follows a glide or a gap (the state restarts from the prior).
     prior_std, correlation, speed_balance_std : float
         Stationary σ of a, stroke-to-stroke AR(1) coefficient, σ of the speed balance [-].
+    centre : float
+        The scale of the speed balance and the prior's mean [-]: 1 for the parameter set's own
+        drag; √k_D for a model whose drag is × k_D (thrust grows as the amplitude², so that is
+        the amplitude it needs at the fused speed; :mod:`tagpipe.stages.bending.amplitude_refine`).
 
     Returns
     -------
@@ -233,7 +237,7 @@ def smooth_amplitudes(tag_scale, tag_scale_std, speed_rel_std, new_bout, *, prio
     k = len(tag_scale)
     if k == 0:
         return np.zeros(0), np.zeros(0), np.zeros(0)
-    zt = np.asarray(tag_scale, dtype=float) - 1.0
+    zt = np.asarray(tag_scale, dtype=float) - centre
     st = np.asarray(tag_scale_std, dtype=float)
     has_tag = np.isfinite(zt) & np.isfinite(st) & (st > 0)
     rel = np.nan_to_num(np.asarray(speed_rel_std, dtype=float), nan=1.0)
@@ -257,7 +261,7 @@ def smooth_amplitudes(tag_scale, tag_scale_std, speed_rel_std, new_bout, *, prio
     xs, ps, _, _ = kf.rts_smoother(means, covs, Fs=Fs, Qs=Qs)
     info_tag = np.where(has_tag, 1.0 / np.where(has_tag, st, 1.0) ** 2, 0.0)
     share = info_tag / (info_tag + 1.0 / s_sb ** 2)
-    return 1.0 + xs[:, 0, 0], np.sqrt(ps[:, 0, 0]), share
+    return centre + xs[:, 0, 0], np.sqrt(ps[:, 0, 0]), share
 
 
 def estimate_stroke_amplitudes(fused, zeta, t0, t1, frequency_hz, speed_mps, speed_std_mps,

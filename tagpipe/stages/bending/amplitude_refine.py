@@ -10,9 +10,19 @@ becomes ``a · measured / predicted`` (same relative σ); the smoother of
 the prior, and the run is repeated, ``amplitude_iterations`` times.  After the last run the
 per-stroke misfit ``(predicted − measured) / σ`` of the tag signal is the ``tag_signal_residual``
 (σ: the fit's ⊕ the observation model's relative σ); the powers of the last two runs give the
-model's power–amplitude exponents of the band (:mod:`tagpipe.stages.energetics.bands`), and the last run's
-speed against the fused speed the deployment's drag factor (:func:`drag_factor`): the speed loop is
-off, so the speed balance is an outer estimate, not the amplitude's source.
+model's power–amplitude exponents of the band (:mod:`tagpipe.stages.energetics.bands`).
+
+The outer loop (``[bending] drag_factor_loop``): the speed controller is off, so the speed is
+not the amplitude's source; instead, between the runs, the body's resistive drag is scaled by a
+deployment drag factor k (:meth:`tagpipe.model.swimmer.SwimmerModel.with_drag_factor`) until the
+model's median speed over the strokes the tag leads is the fused speed (:func:`next_drag_factor`),
+and the speed balance and the prior centre on √k, the amplitude the scaled model needs at the
+fused speed.  Strokes the speed balance leads say nothing about k (they play what the scaled
+model needs, whatever k is), so with fewer than :data:`MIN_TAG_LED_STROKES` tag-led strokes the
+loop does not run.  The reported factor and its σ (:func:`drag_factor`) are the last run's
+``k · (U_model / U_fused)^p`` (:data:`DRAG_SPEED_EXPONENT`): an animal whose drag is k_D times
+the parameter set's swims the tag's amplitudes at the fused speed.  Without the loop the factor
+is only reported, with p = 2 (the stroke held).
 """
 
 from __future__ import annotations
@@ -30,10 +40,28 @@ from tagpipe.stages.dynamics import build_model, run_model
 logger = logging.getLogger(__name__)
 
 __all__ = ["run_model_refined", "model_pitch_amplitudes", "stroke_powers", "stroke_means",
-           "power_amplitude_exponents", "drag_factor", "speed_loop_drag_factor", "MIN_SCALE"]
+           "power_amplitude_exponents", "drag_factor", "next_drag_factor", "speed_loop_drag_factor",
+           "MIN_SCALE", "DRAG_FACTOR_RANGE", "DRAG_SPEED_EXPONENT",
+           "MIN_TAG_LED_STROKES"]
 
 #: Lowest amplitude scale played (a stroke the smoother drives to ≤ 0 stays a weak stroke) [-].
 MIN_SCALE = 0.05
+#: The outer loop's drag factors stay within this range [-]; beyond it the model and the animal
+#: differ by more than drag (the flag ``model-mismatch`` then says so).
+DRAG_FACTOR_RANGE = (0.1, 10.0)
+#: p in U ∝ k^(−1/p), the model's speed against its drag factor as the loop sees it [-].  With
+#: the stroke held, p would be 2 or more (the whole drag scaled; the thrust of a fixed stroke
+#: falls with speed).  But the tag's amplitude moves with k too — the model's body pitches
+#: differently against another drag, so the same measured pitch asks for another stroke — and
+#: the coupled response measured between successive runs of model-driven round trips (drag ×
+#: 0.7 and × 1.5, 5 min, seed 5) scatters over p ≈ 0.6–4: the amplitudes shift the median
+#: speed by a few per cent from run to run.  p = 2 overshot once (ratios 1.21, 0.94, 1.10),
+#: p = 1 under-corrected (1.18, 1.08, 1.06); the reported factor's σ carries the spread
+#: (:func:`run_model_refined`).
+DRAG_SPEED_EXPONENT = 1.5
+#: The outer loop runs when the tag leads at least this many strokes' amplitude (fewer: the
+#: parameter set's drag, and the factor reported from every stroke's speed) [-].
+MIN_TAG_LED_STROKES = 10
 
 
 def power_amplitude_exponents(scale_1, scale_2, power_1, power_2, min_change: float = 0.02):
@@ -100,13 +128,15 @@ def stroke_powers(model, t0, t1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tuple(out)
 
 
-def drag_factor(model_speed_mps, fused_speed_mps, fused_speed_std_mps) -> tuple[float, float]:
-    """Deployment drag factor k_D and its σ from the open-loop run's speed [-].
+def drag_factor(model_speed_mps, fused_speed_mps, fused_speed_std_mps, *, applied: float = 1.0,
+                exponent: float = 2.0) -> tuple[float, float]:
+    """Deployment drag factor k_D and its σ from a run's speed [-].
 
-    At the amplitude and frequency the tag measured, the model's thrust balances its drag; an
-    animal with k_D times the model's drag swims ``k_D^{-1/2}`` times as fast, so
-    k_D = median(U_model / U_fused)².  σ: 2 k_D × (median σ_U/U ⊕ the median's own scatter,
-    1.25 MAD / √(n/10) for strokes correlated over about ten) — the fused speed's error is
+    At the amplitude and frequency the tag measured, the model's thrust balances its drag; a
+    model whose drag is × k swims as ``k^{-1/p}`` (p = 2 when the whole drag scales; larger when
+    only part of it does), so the factor that brings the run at ``applied`` to the fused speed is
+    ``applied · median(U_model / U_fused)^p``.  σ: p k_D × (median σ_U/U ⊕ the median's own
+    scatter, 1.25 MAD / √(n/10) for strokes correlated over about ten) — the fused speed's error is
     correlated over the whole record and does not average out.
     """
     um = np.asarray(model_speed_mps, float)
@@ -119,8 +149,17 @@ def drag_factor(model_speed_mps, fused_speed_mps, fused_speed_std_mps) -> tuple[
         return float("nan"), float("nan")
     med = float(np.median(r[ok]))
     scatter = 1.25 * float(np.median(np.abs(r[ok] - med))) / med / np.sqrt(max(ok.sum() / 10, 1))
-    k = med * med
-    return k, 2 * k * float(np.hypot(np.median(rel[ok]), scatter))
+    k = float(applied) * med ** exponent
+    return k, exponent * k * float(np.hypot(np.median(rel[ok]), scatter))
+
+
+def next_drag_factor(applied: float, speed_ratio: float) -> float:
+    """The outer loop's next drag factor: ``applied · speed_ratio^DRAG_SPEED_EXPONENT`` within
+    :data:`DRAG_FACTOR_RANGE` [-].
+
+    ``speed_ratio`` is the last run's median model-to-fused speed ratio over the tag-led strokes.
+    """
+    return float(np.clip(applied * speed_ratio ** DRAG_SPEED_EXPONENT, *DRAG_FACTOR_RANGE))
 
 
 def speed_loop_drag_factor(kinematics, model) -> tuple[float, float]:
@@ -189,7 +228,18 @@ def run_model_refined(kinematics, model_params, gait_params, dynamics_config, be
     new_bout = np.ones(t0.size, dtype=bool)
     new_bout[1:] = t0[1:] - t1[:-1] > cfg.touch_tolerance_s
     exponents = {"joint_power": float("nan"), "thrust_power": float("nan")}
-    for _ in range(int(cfg.amplitude_iterations)):
+    u_fused = _array(rec, "speed_mps")
+    u_fused_std = _array(rec, "speed_rel_std") * u_fused
+    applied, ratios = [1.0], []            # the outer loop: drag factor of each run, speed ratio
+    # Only the strokes whose amplitude the tag leads identify the drag: a stroke the speed
+    # balance leads plays the amplitude that the scaled model needs at the fused speed, whatever
+    # the factor, so its speed says nothing about it (and would let the loop drift).
+    led = np.asarray(rec.get("scale_source", []), dtype=object) == "tag"
+    if led.size != t0.size:
+        led = np.zeros(t0.size, dtype=bool)
+    loop = bool(cfg.drag_factor_loop) and led.sum() >= MIN_TAG_LED_STROKES
+    n_iter = int(cfg.amplitude_iterations)
+    for it in range(n_iter):
         pred = model_pitch_amplitudes(model, kin.cycle_fraction, t0, t1)
         scale = _array(rec, "scale")
         before = stroke_powers(model, t0, t1)
@@ -198,33 +248,57 @@ def run_model_refined(kinematics, model_params, gait_params, dynamics_config, be
         # where the model has no prediction the first pass's measurement stands
         plausible = (seen > 1 / TAG_SCALE_RANGE) & (seen < TAG_SCALE_RANGE)
         tag = np.where(np.isfinite(seen), np.where(plausible, seen, np.nan), tag)
+        centre = float(np.sqrt(applied[-1]))
+        # the first refinement moves the amplitudes off the steady states' first pass, which
+        # moves the speed too: the drag follows from the second run on (when there is one)
+        if loop and (it > 0 or n_iter == 1):
+            ratios.append(drag_factor(before[2][led], u_fused[led], u_fused_std[led],
+                                      exponent=1.0)[0])
+            if np.isfinite(ratios[-1]) and ratios[-1] > 0:
+                applied.append(next_drag_factor(applied[-1], ratios[-1]))
+            else:
+                applied.append(applied[-1])
+            centre = float(np.sqrt(applied[-1]))
         a, s, share = smooth_amplitudes(tag, rel * tag, _array(rec, "speed_rel_std"), new_bout,
                                         prior_std=cfg.amplitude_prior_std,
                                         correlation=cfg.amplitude_stroke_correlation,
-                                        speed_balance_std=cfg.speed_balance_std)
+                                        speed_balance_std=cfg.speed_balance_std, centre=centre)
         kin = _with_scale(kin, rec, a, gait_params, cfg.transition_fraction)
         rec.update(scale=a.tolist(), scale_std=s.tolist(), tag_scale=tag.tolist(),
                    tag_scale_std=(rel * tag).tolist(),
                    scale_source=np.where(share >= 0.5, "tag", "speed-balance").tolist())
-        model = run_model(kin, model_params, gait_params, dynamics_config, model=swimmer)
+        model = run_model(kin, model_params, gait_params, dynamics_config,
+                          model=swimmer.with_drag_factor(applied[-1]))
         after = stroke_powers(model, t0, t1)
         exponents = {key: power_amplitude_exponents(scale, a, before[i], after[i])
                      for i, key in enumerate(("joint_power", "thrust_power"))}
     pred = model_pitch_amplitudes(model, kin.cycle_fraction, t0, t1)
     _, _, u_model = stroke_powers(model, t0, t1)
-    k_d, k_d_std = drag_factor(u_model, _array(rec, "speed_mps"),
-                               _array(rec, "speed_rel_std") * _array(rec, "speed_mps"))
+    # the factor the last run points to, with its σ; the run itself was made at applied[-1]
+    use = led if loop else np.ones(t0.size, dtype=bool)
+    if loop:
+        ratios.append(drag_factor(u_model[led], u_fused[led], u_fused_std[led], exponent=1.0)[0])
+    k_d, k_d_std = drag_factor(u_model[use], u_fused[use], u_fused_std[use], applied=applied[-1],
+                               exponent=DRAG_SPEED_EXPONENT if loop else 2.0)
+    if loop and np.isfinite(k_d):
+        # the last step's extrapolation is uncertain by its exponent (±1): k |ln(k / applied)| / p
+        k_d_std = float(np.hypot(k_d_std, k_d * abs(np.log(k_d / applied[-1]))
+                                 / DRAG_SPEED_EXPONENT))
     sigma = np.hypot(_array(rec, "measured_pitch_amplitude_std_rad"), cfg.tag_model_std * measured)
     with np.errstate(invalid="ignore", divide="ignore"):
         residual = (pred - measured) / sigma
     listed = lambda x: [None if not np.isfinite(v) else float(v) for v in x]  # noqa: E731
     rec.update(model_pitch_amplitude_rad=listed(pred), tag_signal_residual=listed(residual),
                iterations=int(cfg.amplitude_iterations), power_amplitude_exponent=exponents,
-               drag_factor=k_d, drag_factor_std=k_d_std)
+               drag_factor=k_d, drag_factor_std=k_d_std, drag_factor_applied=applied[-1],
+               drag_factor_loop=loop, drag_factor_strokes=int(use.sum()),
+               drag_factor_runs=[float(x) for x in applied],
+               speed_ratio_runs=[float(x) for x in ratios])
     for key in ("scale", "scale_std", "tag_scale", "tag_scale_std"):
         rec[key] = listed(_array(rec, key))
-    logger.info("amplitude from the tag: %d strokes, %d led by the tag, drag factor %.3g ± %.2g",
-                t0.size, rec["scale_source"].count("tag"), k_d, k_d_std)
+    logger.info("amplitude from the tag: %d strokes, %d led by the tag, drag factor %.3g ± %.2g "
+                "(run at %.3g)", t0.size, rec["scale_source"].count("tag"), k_d, k_d_std,
+                applied[-1])
     meta = dict(kin.meta)
     meta["amplitude"] = rec
     return dataclasses.replace(kin, meta=meta), model

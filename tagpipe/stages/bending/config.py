@@ -69,6 +69,12 @@ class BendingConfig:
     amplitude_iterations : int
         Driven runs that refine the tag source's amplitude with the model as its own
         observation model, after the first (:mod:`tagpipe.stages.bending.amplitude_refine`) [-].
+    drag_factor_loop : bool
+        Tag source: between these runs, an outer loop scales the body's resistive drag by a
+        deployment drag factor until the model's median speed over the strokes is the fused
+        speed's (the amplitude stays the tag's; the speed balance and the prior centre on the
+        amplitude the scaled model needs).  Off: the parameter set's drag, and the factor is
+        only reported.
     """
 
     max_rate_hz: float = 25.0
@@ -85,7 +91,8 @@ class BendingConfig:
     amplitude_stroke_correlation: float = 0.5
     speed_balance_std: float = 0.3
     tag_model_std: float = 0.04
-    amplitude_iterations: int = 1
+    amplitude_iterations: int = 3
+    drag_factor_loop: bool = True
 
     def __post_init__(self):
         if self.amplitude_source not in AMPLITUDE_SOURCES:
