@@ -243,14 +243,14 @@ def fuse(deployment: Deployment, config: FusionConfig | None = None) -> Fused:
                     infos["observation"] = jig
             res = smooth_speed(t, pitch, fs, dres.corrected_m, ds.fs_hz, ds.t0_s,
                                observations=tuple(obs), model=model,
-                               gyro_attitude="gyro" in att.method)
+                               gyro_attitude="gyro" in att.method, manoeuvre_lowpass_hz=lp)
             return res, infos, msgs
 
         res, infos, msgs = run_smoother(att.pitch_rad)
         if cfg.correct_motion_acceleration:
             # second pass: remove the specific force of the animal's own motion, then redo
             u, _ = res.interpolate(t)
-            motion = _motion_acceleration(att, gyro, u, fs)
+            motion = _motion_acceleration(att, gyro, u, fs, min(0.2, lp))
             if gyro is not None and cfg.estimate_lever_arm and f_stroke is not None:
                 fit = estimate_lever_arm(accel - motion, gyro, att.pitch_rad, att.roll_rad, fs,
                                          f_stroke)
@@ -392,7 +392,7 @@ def _jiggle_observation(j_db, cfg, ocdr, grid):
     return (obs, column_std), info, []
 
 
-def _motion_acceleration(att, gyro, speed_mps, fs):
+def _motion_acceleration(att, gyro, speed_mps, fs, speed_lowpass_hz):
     """Specific force of the animal's own motion along its body axis, FRD [m/s²].
 
     For a body moving along its x axis at speed U and turning at body rates
@@ -401,10 +401,14 @@ def _motion_acceleration(att, gyro, speed_mps, fs):
     attitude in every turn, pitch change and speed change. Rates come from the
     gyro when there is one, else from the derivatives of the first-pass
     attitude. (The tag's lever arm about the centre of rotation is unknown and
-    ignored.)
+    ignored.) The speed is taken below ``speed_lowpass_hz`` (the caller gives 0.2 Hz, the
+    smoother's manoeuvre band, or its attitude low-pass when lower): the smoothed speed
+    resolves no stroke, and its faster wiggles — depth noise the smoother follows — would enter
+    through dU/dt and the rates × U (at 1 Hz, with a 0.5-Hz cut, a beaked whale's record gave
+    70 strokes at a median 0.15 Hz instead of 167 at 0.22 Hz).
     """
-    u = filters.lowpass(speed_mps, fs, 0.5, keep_nan=False)
-    du = filters.lowpass(filters.central_difference(u, fs), fs, 0.5, keep_nan=False)
+    u = filters.lowpass(speed_mps, fs, speed_lowpass_hz, keep_nan=False)
+    du = filters.lowpass(filters.central_difference(u, fs), fs, speed_lowpass_hz, keep_nan=False)
     if gyro is not None:
         rates, _ = filters.bridge_nans(gyro)
     else:

@@ -64,19 +64,25 @@ use seeds 1–4):
 
 * ``σ_θ = 0.4°`` without and ``0.15°`` with a gyroscope: rms of the fused-minus-true
   pitch low-passed at 0.1 Hz, 0.30–0.43° and 0.13–0.17°.
-* ``σ_max = 1.7°``, ``ω_θ = 5°/s`` (``τ_θ = 10 s``): rms of the low-passed fused
-  pitch minus the true path pitch binned by the pitch rate, 0.2° at rest,
-  0.4–1.1° at 1–4°/s, 0.6–1.9° at 4–16°/s.
-* ``g = 3``, ``ω = 10°/s``: σ_U implied by the true speed's 0.5-s changes,
-  ``rms ΔU / √(1 − a²)``, binned the same way: 0.11–0.12 m/s at rest,
-  0.14–0.24 at 4–8°/s, 0.20–0.34 at 8–16°/s, 0.22–0.45 above.
+* The pitch rate θ̇ is that of the fused pitch low-passed at
+  ``manoeuvre_lowpass_hz`` = 0.2 Hz (manoeuvres of several seconds, below any
+  dolphin's strokes; the fusion lowers it to its attitude low-pass for slow
+  strokers).
+* ``σ_max = 1.4°``, ``ω_θ = 1°/s`` (``τ_θ = 10 s``): rms of the fused pitch (as
+  the depth equation sees it, low-passed at 0.8 Hz) minus the true path pitch,
+  binned by θ̇: without gyroscope 0.4–0.7° at rest, 1.0–1.2° at 0.5–1°/s,
+  1.1–1.7° faster; with one 0.3–0.4° at rest, 0.5–1.2° at 0.5–2°/s, 0.1–0.6°
+  faster (the curve is wide there).
+* ``g = 3``, ``ω = 15°/s``: σ_U implied by the true speed's 0.5-s changes,
+  ``rms ΔU / √(1 − a²)``, binned the same way: 0.11–0.12 m/s below 4°/s,
+  0.13–0.16 at 4–8°/s, 0.20–0.38 above.
 * ``surface_speed_spread_std_mps = 0.75``: rms of the true speed about the
   record's mean in the 1-m surface band, 0.67–0.84 m/s.
-* ``σ_U = 0.2 m/s`` (τ = 5 s): among σ_U ∈ {0.2, 0.25, 0.3} the one whose ±1σ
-  coverage of both presets (with and without gyroscope) lies nearest 0.683
-  while ±3σ stays ≥ 0.97: 0.62–0.78, ±3σ ≥ 0.987 (0.25: 0.65–0.78, ±3σ ≥ 0.974;
-  0.3: 0.73–0.81). On the acceptance seeds 1–4 the same defaults give
-  0.66–0.78 and ±3σ ≥ 0.983, speed error in steep dives ≤ 4.6 %.
+* ``σ_U = 0.2 m/s`` (τ = 5 s): among σ_U ∈ {0.2, 0.225, 0.25} the one whose mean
+  ±1σ coverage over both presets with and without gyroscope lies nearest 0.683
+  while ±3σ stays ≥ 0.97: mean 0.686 (0.59–0.75), ±3σ ≥ 0.986 (0.225: 0.714;
+  0.25: 0.740). On the acceptance seeds 1–4 the same defaults give
+  0.63–0.76 and ±3σ ≥ 0.981, speed error in steep dives ≤ 4.6 %.
   Physiological for a 2–3 m animal cruising at 1–3 m/s; change them for
   other species.
 
@@ -120,12 +126,13 @@ How the σ was checked. Against an independent speed -- the synthetic truth,
 and a flow-speed sensor withheld from the fusion, its own 0.05 m/s noise added
 in quadrature -- on seeds not used to choose any constant
 (tests/test_fusion_jiggle_column.py): with a 400 Hz jiggle whose law scatters
-by 10 % over 30 s, ±1σ covers 0.68/0.70 of the truth/sensor on steep dives and
-0.56/0.59 on a level-swimming dolphin (42 calibration windows), and the
-smoothed speed beats the jiggle alone (rms 0.10 vs 0.25 and 0.14 vs 0.20 m/s);
-without jiggle, 0.70/0.69 (steep dives) and 0.63/0.63 (level-swimming
-dolphin; ±3σ 0.99-1.00). A thrust-based speed for level swimming is not
-modelled.
+by 10 % over 30 s, ±1σ covers 0.67/0.69 of the truth/sensor on steep dives and
+the smoothed speed beats the jiggle alone (rms 0.10 vs 0.25 m/s); on a
+level-swimming dolphin (42 calibration windows) it beats it too (0.15 vs 0.20)
+but its σ is narrow: ±1σ 0.53/0.56 (seeds 5–6: 0.43–0.56, ±3σ 0.91–0.96; the
+jiggle's error model, not σ_U, sets it there). Without jiggle, 0.68/0.66
+(steep dives) and 0.62/0.62 (level-swimming dolphin; ±3σ ≥ 0.98). A
+thrust-based speed for level swimming is not modelled.
 
 Non-negativity: the linear-Gaussian posterior of U is truncated at zero and its
 mean and standard deviation replaced by those of the truncated normal, so the
@@ -217,8 +224,10 @@ class SpeedModel:
         Depth of the surface band [m].
     manoeuvre_spread_gain, manoeuvre_pitch_rate_radps : float
         While pitch changes at θ̇ the animal changes speed too (dive starts, turns at the
-        bottom): σ_U is scaled by ``1 + (gain − 1)(1 − exp(−|θ̇|/ω))`` [-], ω [rad/s], θ̇ of the
-        low-passed pitch.
+        bottom): σ_U is scaled by ``1 + (gain − 1)(1 − exp(−|θ̇|/ω))`` [-], ω [rad/s].
+    manoeuvre_lowpass_hz : float
+        θ̇ (here and in the pitch error) is that of the pitch low-passed at this [Hz], or at the
+        caller's ``manoeuvre_lowpass_hz`` when that is lower: manoeuvres, not strokes.
     speed_time_constant_s : float
         Correlation time τ of speed about its mean.
     mean_speed_drift_m2ps3 : float
@@ -246,14 +255,15 @@ class SpeedModel:
     surface_speed_spread_std_mps: float = 0.75
     surface_band_m: float = 1.0
     manoeuvre_spread_gain: float = 3.0
-    manoeuvre_pitch_rate_radps: float = float(np.deg2rad(10.0))
+    manoeuvre_pitch_rate_radps: float = float(np.deg2rad(15.0))
+    manoeuvre_lowpass_hz: float = 0.2
     speed_time_constant_s: float = 5.0
     mean_speed_drift_m2ps3: float = 1e-4
     depth_process_m2ps: float = 1e-3
     pitch_error_std_rad: float = float(np.deg2rad(0.4))
     pitch_error_std_gyro_rad: float = float(np.deg2rad(0.15))
-    pitch_error_max_rad: float = float(np.deg2rad(1.7))
-    pitch_error_rate_scale_radps: float = float(np.deg2rad(5.0))
+    pitch_error_max_rad: float = float(np.deg2rad(1.4))
+    pitch_error_rate_scale_radps: float = float(np.deg2rad(1.0))
     pitch_error_time_s: float = 10.0
     depth_noise_std_m: float = 0.05
     depth_noise_floor_m: float = 0.01
@@ -337,7 +347,8 @@ def _bin_observation(obs: SpeedObservation, grid: np.ndarray, dt: float):
 def smooth_speed(time_s: np.ndarray, pitch_rad: np.ndarray, fs_hz: float,
                  depth_m: np.ndarray, depth_fs_hz: float, depth_t0_s: float = 0.0, *,
                  observations: tuple[SpeedObservation, ...] = (),
-                 model: SpeedModel | None = None, gyro_attitude: bool = False) -> SpeedResult:
+                 model: SpeedModel | None = None, gyro_attitude: bool = False,
+                 manoeuvre_lowpass_hz: float | None = None) -> SpeedResult:
     """Run the speed/depth Kalman filter and RTS smoother.
 
     Parameters
@@ -356,6 +367,10 @@ def smooth_speed(time_s: np.ndarray, pitch_rad: np.ndarray, fs_hz: float,
     observations : tuple of SpeedObservation
         Extra speed observations.
     model : SpeedModel, optional
+    manoeuvre_lowpass_hz : float, optional
+        A lower cut-off than the model's ``manoeuvre_lowpass_hz`` for the pitch rate that widens
+        σ_U and σ_θ [Hz] (the fusion passes its attitude low-pass, half the stroke frequency:
+        slow strokers' strokes are not manoeuvres).
     gyro_attitude : bool
         The pitch came from an attitude filter that fused a gyroscope (its slowly varying error
         is ``pitch_error_std_gyro_rad``, not ``pitch_error_std_rad``).
@@ -388,8 +403,11 @@ def smooth_speed(time_s: np.ndarray, pitch_rad: np.ndarray, fs_hz: float,
     edges = np.searchsorted(time_s, np.concatenate([[grid[0]], grid]), side="left")
     sin_mean = filters.block_mean(sin_p, edges)
     cos_mean = filters.block_mean(cos_p, edges)
-    # pitch rate over each step, of the same low-passed pitch (0 across gaps) [rad/s]
-    pitch_lp = np.interp(grid, time_s, np.nan_to_num(np.arctan2(sin_p, cos_p)))
+    # pitch rate over each step of the pitch below the strokes (0 across gaps) [rad/s]
+    cut = min(mdl.manoeuvre_lowpass_hz, 0.4 * rate, manoeuvre_lowpass_hz or np.inf)
+    slow = np.unwrap(np.nan_to_num(np.arctan2(sin_p, cos_p)))
+    slow = filters.lowpass(slow, fs_hz, cut)
+    pitch_lp = np.interp(grid, time_s, slow)
     pitch_rate = np.abs(np.diff(pitch_lp, prepend=pitch_lp[0])) / dt
     manoeuvre = 1.0 + (mdl.manoeuvre_spread_gain - 1.0) * -np.expm1(
         -pitch_rate / mdl.manoeuvre_pitch_rate_radps)
