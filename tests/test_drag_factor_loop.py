@@ -86,16 +86,11 @@ def _round_trip(tmp_path, k_true, loop, duration_s=300.0, seed=5):
 
 
 def _work_error(df, truth):
-    """Median |relative error| of the per-stroke positive work over the strokes matched to the
-    truth's (start within a quarter cycle)."""
-    ts, f = np.asarray(truth["t_start_s"]), np.asarray(truth["frequency_hz"])
-    start = df["t_start_s"].to_numpy()
-    j = np.clip(np.searchsorted(ts, start), 1, ts.size - 1)
-    j = np.where(np.abs(ts[j - 1] - start) < np.abs(ts[j] - start), j - 1, j)
-    ok = np.abs(ts[j] - start) < 0.25 / f[j]
-    est, true = df["positive_work_J"].to_numpy()[ok], np.asarray(truth["positive_work_J"])[j[ok]]
-    good = np.isfinite(est) & np.isfinite(true)
-    return float(np.median(np.abs(est[good] / true[good] - 1)))
+    """Median |relative error| of the per-stroke positive work over the matched strokes."""
+    from tagpipe.synth.truth_compare import round_trip_figures
+
+    return round_trip_figures(df, truth, columns=("positive_work_J",), band=None)[
+        "positive_work_J"][0]
 
 
 @pytest.mark.parametrize("k_true", [1.5, pytest.param(0.7, marks=pytest.mark.slow)])

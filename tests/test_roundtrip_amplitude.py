@@ -17,12 +17,6 @@ import pandas as pd
 import pytest
 
 
-def _match(truth_start_s, frequency_hz, start_s):
-    i = np.clip(np.searchsorted(truth_start_s, start_s), 1, len(truth_start_s) - 1)
-    j = np.where(np.abs(truth_start_s[i - 1] - start_s) < np.abs(truth_start_s[i] - start_s), i - 1, i)
-    return j, np.abs(truth_start_s[j] - start_s) < 0.25 / frequency_hz[j]
-
-
 def _run(tmp_path, duration_s, seed, speed_sensor, source="tag"):
     from tagpipe.stages.bending.config import BendingConfig
     from tagpipe.io.write_animaltags import write_animaltags_netcdf
@@ -44,21 +38,9 @@ def _run(tmp_path, duration_s, seed, speed_sensor, source="tag"):
 
 
 def _figures(df, truth):
-    j, ok = _match(np.asarray(truth["t_start_s"]), np.asarray(truth["frequency_hz"]),
-                   df["t_start_s"].to_numpy())
-    fig = {"matched": ok.mean()}
-    for col in ("positive_work_J", "joint_power_W"):
-        est, true = df[col].to_numpy()[ok], np.asarray(truth[col])[j[ok]]
-        good = np.isfinite(est) & np.isfinite(true)
-        err = np.abs(est[good] / true[good] - 1)
-        fig[col] = (np.median(err), np.quantile(err, 0.9), np.corrcoef(est[good], true[good])[0, 1])
-    p = df["joint_power_W"].to_numpy()[ok]
-    lo, hi = df["joint_power_lo_W"].to_numpy()[ok], df["joint_power_hi_W"].to_numpy()[ok]
-    true = np.asarray(truth["joint_power_W"])[j[ok]]
-    g = np.isfinite(lo) & np.isfinite(hi) & np.isfinite(true)
-    fig["band1"] = np.mean((true[g] >= lo[g]) & (true[g] <= hi[g]))
-    fig["band3"] = np.mean(np.abs(true[g] - p[g]) <= 1.5 * (hi[g] - lo[g]))
-    return fig
+    from tagpipe.synth.truth_compare import round_trip_figures
+
+    return round_trip_figures(df, truth)
 
 
 def test_five_minute_amplitude_variation_round_trip(tmp_path):

@@ -16,17 +16,11 @@ import pytest
 pytestmark = pytest.mark.slow
 
 
-def _match(truth_start_s, frequency_hz, start_s):
-    """Index of the nearest true stroke and whether it is within a quarter period."""
-    i = np.clip(np.searchsorted(truth_start_s, start_s), 1, len(truth_start_s) - 1)
-    j = np.where(np.abs(truth_start_s[i - 1] - start_s) < np.abs(truth_start_s[i] - start_s), i - 1, i)
-    return j, np.abs(truth_start_s[j] - start_s) < 0.25 / frequency_hz[j]
-
-
 def test_thirty_minute_model_driven_round_trip(tmp_path):
     from tagpipe.io.write_animaltags import write_animaltags_netcdf
     from tagpipe.run.pipeline import process_deployment
     from tagpipe.synth.model_driven import deployment_from_run, simulate_model_plan
+    from tagpipe.synth.truth_compare import match_strokes
 
     model, cfg, plan, run = simulate_model_plan(1800.0, 0)
     res = deployment_from_run(model, cfg, run, seed=0, speed_sensor=True)
@@ -41,8 +35,7 @@ def test_thirty_minute_model_driven_round_trip(tmp_path):
     # stroke count exact, ± one per glide edge
     assert abs(len(df) - n_true) <= 2 * len(plan.glide_cycles)
 
-    j, ok = _match(np.asarray(truth["t_start_s"]), np.asarray(truth["frequency_hz"]),
-                   df["t_start_s"].to_numpy())
+    j, ok = match_strokes(truth["t_start_s"], truth["frequency_hz"], df["t_start_s"])
     assert ok.mean() > 0.98
     for col in ("thrust_power_W", "positive_work_J", "efficiency"):
         err = np.abs(df[col].to_numpy()[ok] / np.asarray(truth[col])[j[ok]] - 1.0)

@@ -21,7 +21,8 @@
   per-stroke energetics in the truth): :mod:`~tagpipe.synth.model_plan` (the seeded behaviour),
   :mod:`~tagpipe.synth.model_run` (the model's forward simulation),
   :mod:`~tagpipe.synth.model_truth` (per-stroke tables), :mod:`~tagpipe.synth.model_driven`
-  (:class:`ModelSource`, :func:`synthesize_from_model`); imported on first use.
+  (:class:`ModelSource`, :func:`synthesize_from_model`); imported on first use;
+  :mod:`~tagpipe.synth.truth_compare` — a pipeline's strokes table against that truth.
 
 Conventions are DESIGN §3: NED / FRD, a level animal at rest reads
 ``A = [0, 0, -g]``, ``R = Rz(ψ) Ry(θ) Rx(φ)``, depth rate ``-U sin θ``.

@@ -44,17 +44,13 @@ class BendingConfig:
     amplitude_source : {"auto", "gait-law", "tag"}
         Where the per-stroke amplitude comes from: the gait law at the fused speed, corrected by
         the driven run's speed loop, or the tag's own record of each stroke combined with the
-        speed balance (:mod:`tagpipe.stages.bending.amplitude_estimate`; the speed loop is then off and the drag
-        factor is estimated from the model's against the fused speed).  ``auto``: the tag when
-        it leads the estimate of at least ``auto_min_tag_share`` of the strokes, else the gait
-        law (a record sampled too slowly for a stroke's pitch fit, e.g. 1 Hz, tells the
-        amplitude nothing the speed loop does not); the choice is in the kinematics' meta
-        ``amplitude`` (``source``, ``requested``, ``tag_share``) and the summary.  The default
-        is ``gait-law``: the tag source is validated only on model-driven synthetic records
-        (whose torso motion the observation model describes exactly); on kinematic synthetic
-        records and real animals its open-loop model speed misses the fused speed (sample
-        +15 %, a 2-h synthetic dolphin −54 %, the sperm whale −38 %), because no outer loop
-        yet closes the speed through the drag factor.
+        speed balance (:mod:`tagpipe.stages.bending.amplitude_estimate`; the speed loop is then
+        off, and an outer loop carries the deployment's drag factor instead,
+        ``drag_factor_loop``).  ``auto`` (the default): the tag when it leads the estimate of at
+        least ``auto_min_tag_share`` of the strokes, else the gait law (a record sampled too
+        slowly for a stroke's pitch fit, e.g. 1 Hz, tells the amplitude nothing the speed loop
+        does not); the choice is in the kinematics' meta ``amplitude`` (``source``,
+        ``requested``, ``tag_share``) and the summary.
     auto_min_tag_share : float
         Share of strokes the tag must lead for ``auto`` to choose it [-].
     amplitude_prior_std : float
@@ -85,7 +81,7 @@ class BendingConfig:
     target_smoothing_frequency_hz: float = 1.5
     min_speed_mps: float = 0.5
     calibration_speed_step_mps: float = 0.5
-    amplitude_source: str = "gait-law"
+    amplitude_source: str = "auto"
     auto_min_tag_share: float = 0.5
     amplitude_prior_std: float = 0.3
     amplitude_stroke_correlation: float = 0.5
