@@ -227,8 +227,9 @@ def test_finite_runaway_is_caught_without_the_speed_check(record, monkeypatch):
 def test_zero_pivot_in_a_real_deployment_ends_ok(real_file, tmp_path, monkeypatch):
     """The whole of ``tagpipe run``'s unit on a real record (the 92-min beaked whale at 1 Hz, the
     compiled ULLT path), once clean and once with the blown-up start state in the segment with
-    the most strokes: the deployment ends ``ok``, only that segment's strokes are flagged
-    ``model_invalid``, every other stroke keeps its numbers."""
+    the most strokes: the deployment ends as the clean run does (``model-mismatch``: the
+    beaked-whale model does not reach the tag's speed, tests/test_realdata_matrix.py), only that
+    segment's strokes are flagged ``model_invalid``, every other stroke keeps its numbers."""
     import json
 
     import h5py
@@ -241,7 +242,7 @@ def test_zero_pivot_in_a_real_deployment_ends_ok(real_file, tmp_path, monkeypatc
     cfg = dataclasses.replace(cfg, output=dataclasses.replace(cfg.output, plots=False, report=False),
                               dynamics=dataclasses.replace(cfg.dynamics, workers=1))
     clean = pipeline.process_deployment(path, cfg, tmp_path / "clean")
-    assert clean.status == "ok", clean.error
+    assert clean.status in ("ok", "model-mismatch"), clean.error
     ref = pd.read_csv(clean.strokes_csv_path)
     with h5py.File(clean.h5_path, "r") as f:
         meta = json.loads(f["model"].attrs["record_json"])
@@ -266,7 +267,7 @@ def test_zero_pivot_in_a_real_deployment_ends_ok(real_file, tmp_path, monkeypatc
 
     monkeypatch.setattr(driven, "_batch_gait", crafted)
     bad = pipeline.process_deployment(path, cfg, tmp_path / "bad")
-    assert bad.status == "ok", bad.error
+    assert bad.status == clean.status, bad.error
     tab = pd.read_csv(bad.strokes_csv_path)
     with h5py.File(bad.h5_path, "r") as f:
         meta_bad = json.loads(f["model"].attrs["record_json"])

@@ -9,8 +9,9 @@ becomes ``a · measured / predicted`` (same relative σ); the smoother of
 :func:`~tagpipe.stages.bending.amplitude_estimate.smooth_amplitudes` combines it again with the speed balance and
 the prior, and the run is repeated, ``amplitude_iterations`` times.  After the last run the
 per-stroke misfit ``(predicted − measured) / σ`` of the tag signal is the ``tag_signal_residual``
-(σ: the fit's ⊕ the observation model's relative σ); the powers of the last two runs give the
-model's power–amplitude exponents of the band (:mod:`tagpipe.stages.energetics.bands`).
+(σ: the fit's ⊕ the observation model's relative σ); the powers of the last two runs at one drag
+factor give the model's power–amplitude exponents of the band
+(:mod:`tagpipe.stages.energetics.bands`).
 
 The outer loop (``[bending] drag_factor_loop``): the speed controller is off, so the speed is
 not the amplitude's source; instead, between the runs, the body's resistive drag is scaled by a
@@ -248,7 +249,8 @@ def run_model_refined(kinematics, model_params, gait_params, dynamics_config, be
         # where the model has no prediction the first pass's measurement stands
         plausible = (seen > 1 / TAG_SCALE_RANGE) & (seen < TAG_SCALE_RANGE)
         tag = np.where(np.isfinite(seen), np.where(plausible, seen, np.nan), tag)
-        centre = float(np.sqrt(applied[-1]))
+        k_before = applied[-1]
+        centre = float(np.sqrt(k_before))
         # the first refinement moves the amplitudes off the steady states' first pass, which
         # moves the speed too: the drag follows from the second run on (when there is one)
         if loop and (it > 0 or n_iter == 1):
@@ -270,8 +272,9 @@ def run_model_refined(kinematics, model_params, gait_params, dynamics_config, be
         model = run_model(kin, model_params, gait_params, dynamics_config,
                           model=swimmer.with_drag_factor(applied[-1]))
         after = stroke_powers(model, t0, t1)
-        exponents = {key: power_amplitude_exponents(scale, a, before[i], after[i])
-                     for i, key in enumerate(("joint_power", "thrust_power"))}
+        if applied[-1] == k_before:     # the power's response to the amplitude alone
+            exponents = {key: power_amplitude_exponents(scale, a, before[i], after[i])
+                         for i, key in enumerate(("joint_power", "thrust_power"))}
     pred = model_pitch_amplitudes(model, kin.cycle_fraction, t0, t1)
     _, _, u_model = stroke_powers(model, t0, t1)
     # the factor the last run points to, with its σ; the run itself was made at applied[-1]

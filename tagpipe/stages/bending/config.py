@@ -61,7 +61,11 @@ class BendingConfig:
         σ of the speed balance as a measurement of one stroke's amplitude scale, before the
         speed's own relative σ is added (tag source) [-].
     tag_model_std : float
-        Relative σ of the observation model (tag source) [-].
+        Relative σ of the observation model (tag source) [-].  Calibration: model-driven
+        synthetic deployment, 30 min, ``--amplitude-variation 0.3``, seed 11 (never the
+        acceptance seeds 1–3), with and without a speed sensor: among 0.04, 0.025 and 0.015 the
+        value whose joint-power ±1σ band covers the truth nearest 68 % while ±3σ stays ≥ 97 %:
+        0.025 (0.684 / 0.784; ±3σ 0.972 / 0.976; 0.04: 0.797 / 0.857; 0.015: ±3σ 0.945).
     amplitude_iterations : int
         Driven runs that refine the tag source's amplitude with the model as its own
         observation model, after the first (:mod:`tagpipe.stages.bending.amplitude_refine`) [-].
@@ -86,7 +90,7 @@ class BendingConfig:
     amplitude_prior_std: float = 0.3
     amplitude_stroke_correlation: float = 0.5
     speed_balance_std: float = 0.3
-    tag_model_std: float = 0.04
+    tag_model_std: float = 0.025
     amplitude_iterations: int = 3
     drag_factor_loop: bool = True
 

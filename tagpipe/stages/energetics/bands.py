@@ -5,7 +5,7 @@ reaches the powers through the speed (today's first-order band of :mod:`tagpipe.
 through the amplitude scale a: its σ (from the tag fit, the speed balance with σ_U and the prior,
 :mod:`tagpipe.stages.bending.amplitude_estimate`) is the uncertainty of what the model played.  The model's own
 response of a stroke's power to its amplitude, ``n_a = d ln P / d ln a``, is measured on the
-driven runs of the refinement
+driven runs of the refinement at one drag factor
 (:func:`tagpipe.stages.bending.amplitude_refine.power_amplitude_exponents`: the per-stroke powers
 of the last two runs against their amplitude scales, a least-squares slope through the origin of
 ln(P₂/P₁) on ln(a₂/a₁)); without two runs it is 2 (thrust ∝ amplitude² at one speed, assumed).

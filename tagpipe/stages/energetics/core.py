@@ -330,7 +330,7 @@ def stroke_energetics_table(strokes: StrokeTable, fused, model: ModelSeries, *,
                             outside_calibration: bool = False,
                             config: EnergeticsConfig | None = None,
                             qc=None, damage_window: tuple[float, float] | None = None,
-                            kinematics=None, tag_model_std: float = 0.04) -> EnergeticsTable:
+                            kinematics=None, tag_model_std: float = 0.025) -> EnergeticsTable:
     """One row per stroke (columns in :class:`EnergeticsTable`).
 
     Parameters
