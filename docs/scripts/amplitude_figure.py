@@ -1,7 +1,8 @@
 """The README's tag-driven amplitude figure of one real deployment.
 
 Usage: ``python docs/scripts/amplitude_figure.py OUT/<depid> docs/img/amplitude_real.png`` after
-``tagpipe run <file> -o OUT`` with the defaults (``[bending] amplitude_source = "tag"``).  Left:
+``tagpipe run <file> -o OUT --config C.toml`` with ``[bending] amplitude_source = "tag"`` in C.toml
+(the default ``auto`` runs the real records of ``../shared/data`` on the gait law).  Left:
 per-stroke amplitude scale ± 1σ against the fused speed, by the source that dominated; right:
 positive work per stroke ± 1σ against ODBA.  Prints the figures the README quotes.
 """
@@ -31,7 +32,7 @@ def main(folder: str, out: str) -> None:
                    ms=3, lw=0.5, color=colour, label=f"{src} ({len(s)})")
     a.axhline(1.0, color="k", lw=0.8, ls=":")
     a.set_xlabel("fused speed [m/s]")
-    a.set_ylabel("amplitude scale a [-] (1: speed balance)")
+    a.set_ylabel("amplitude scale a [-] (1: the parameter set's speed balance)")
     a.legend(fontsize=8)
     yerr = np.vstack([d["positive_work_J"] - d["positive_work_lo_J"],
                       d["positive_work_hi_J"] - d["positive_work_J"]])
