@@ -63,7 +63,7 @@ def test_loop_step_and_reported_factor():
     assert np.isnan(drag_factor(um[:2], uf[:2], uf[:2])[0])
 
 
-def _round_trip(tmp_path, k_true, loop, duration_s=300.0, seed=5):
+def _round_trip(tmp_path, k_true, loop, duration_s=300.0, seed=7):
     from tagpipe.io.write_animaltags import write_animaltags_netcdf
     from tagpipe.run.pipeline import process_deployment
     from tagpipe.run.run_config import RunConfig
@@ -97,11 +97,12 @@ def _work_error(df, truth):
 def test_loop_finds_the_animal_drag_factor(tmp_path, k_true):
     truth, [(on, df_on), (off, df_off)] = _round_trip(tmp_path, k_true, (True, False))
     k, s = on.drag_factor, on.drag_factor_std
-    # measured (seed 5, 5 min): 1.41 ± 0.09 for 1.5, 0.717 ± 0.048 for 0.7
+    # seed 7 (the loop's step exponent was chosen looking at seed 5): 1.42 ± 0.08 for 1.5,
+    # 0.714 ± 0.046 for 0.7 (5 min)
     assert abs(k - k_true) <= 2 * s and abs(k / k_true - 1) <= 0.15, (k, s)
     # the model then swims at the fused speed over the strokes (within 10 %); without the loop
     # the parameter set's drag stays and the model misses it by more than twice that much
-    # (measured: 1.04 against 1.18 for 1.5; 0.95 against 0.86 for 0.7)
+    # (measured: 1.04 for 1.5; 0.95 for 0.7)
     ratio_on, ratio_off = (np.nanmedian(df["model_speed_mps"] / df["speed_mps"])
                            for df in (df_on, df_off))
     assert abs(ratio_on - 1) <= 0.10 and abs(ratio_off - 1) > 2 * abs(ratio_on - 1), (
