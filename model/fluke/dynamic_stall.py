@@ -47,7 +47,7 @@ def static_separation(alpha_rad, a1_rad, s1_rad, s2_rad):
     return 0.04 + 0.66 * np.exp(min(a1_rad - aa, 0.0) / s2_rad)
 
 
-@kernel(inline=False)
+@kernel
 def _static_separation_array(alpha_rad, a1_rad, s1_rad, s2_rad, out):
     for i in range(alpha_rad.shape[0]):
         out[i] = static_separation(alpha_rad[i], a1_rad, s1_rad, s2_rad)
@@ -61,7 +61,7 @@ def kirchhoff(f):
     return kf * kf
 
 
-@kernel(inline=False)
+@kernel
 def _kirchhoff_array(f, out):
     for i in range(f.shape[0]):
         out[i] = kirchhoff(f[i])

@@ -21,11 +21,11 @@ import numpy as np
 
 from tagpipe.model.body.lifting import surface_force
 from tagpipe.model.fluke.dynamic_stall import kirchhoff, static_separation
-from tagpipe.model.jit import kernel
+from tagpipe.model.jit import StructProxy, StructType, cached_struct, define_struct, kernel
 
 __all__ = ["FlukeData", "fluke_loads", "ullt_loads", "ullt_section", "batch_sections",
            "quasi_steady_loads", "batch_loads", "loads", "empty_fluke_data", "scratch_width",
-           "SCRATCH_ROWS"]
+           "SCRATCH_ROWS", "FlukeStruct", "fluke_struct"]
 
 #: the packed, read-only arrays of one fluke: ``scal`` (slots ``F_*``) and, for the lifting line,
 #: its matrices (see UnsteadyFluke.packed)
@@ -33,6 +33,32 @@ FlukeData = namedtuple("FlukeData", [
     "scal", "station_w", "att", "sep", "remainder", "mid", "modal_munk", "slope_att", "slope_sep",
     "chord", "wspan", "chord_span", "induced", "circ", "hsolve", "coupling", "wake_rate",
     "wake_gain"])
+
+
+class FlukeStructType(StructType):
+    """The numba type of :class:`FlukeStruct`."""
+
+
+class FlukeStruct(StructProxy):
+    """A :class:`FlukeData` as the one struct the compiled kernels take (see
+    :func:`tagpipe.model.jit.define_struct`)."""
+
+
+define_struct(FlukeStructType, FlukeStruct, FlukeData._fields)
+
+
+@kernel
+def _fluke_struct(scal, station_w, att, sep, remainder, mid, modal_munk, slope_att, slope_sep,
+                  chord, wspan, chord_span, induced, circ, hsolve, coupling, wake_rate, wake_gain):
+    return FlukeStruct(scal, station_w, att, sep, remainder, mid, modal_munk, slope_att,
+                       slope_sep, chord, wspan, chord_span, induced, circ, hsolve, coupling,
+                       wake_rate, wake_gain)
+
+
+def fluke_struct(fd: FlukeData):
+    """``fd`` as the kernels take it: a :class:`FlukeStruct` where they are compiled, else ``fd``."""
+    return cached_struct(fd, _fluke_struct)
+
 
 KIND_ULLT, KIND_QUASI_STEADY = 0, 1
 # scalar slots of FlukeData.scal; the quasi-steady surface's coefficients take F_QS_SURF..+8
@@ -350,6 +376,6 @@ def loads(fd: FlukeData, kin, states: np.ndarray, rho: float):
     eta_d = np.zeros((B, nm)) if kin.mode_rate_mps is None else c(kin.mode_rate_mps, dtype=np.float64)
     st = c(states, dtype=np.float64)
     force, gen, dst, aoa = np.empty((B, 2)), np.empty((B, 1 + nm)), np.empty(st.shape), np.empty(B)
-    batch_loads(fd, float(rho), pitch, c(kin.pitch_rate_rad_s, dtype=np.float64),
+    batch_loads(fluke_struct(fd), float(rho), pitch, c(kin.pitch_rate_rad_s, dtype=np.float64),
                 c(kin.hinge_velocity_mps, dtype=np.float64), eta, eta_d, st, force, gen, dst, aoa)
     return FlukeLoads(force, gen[:, 0], dst, aoa, gen[:, 1:] if nm else None)

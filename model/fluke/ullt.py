@@ -345,7 +345,7 @@ class UnsteadyLiftingLine:
         qb[:, N:] = upwash_le_mps
         dy = np.empty_like(y)
         sec = np.empty((B, 8, N))
-        rows.batch_sections(fd, speed, qb, y, dy, sec)
+        rows.batch_sections(rows.fluke_struct(fd), speed, qb, y, dy, sec)
         return SectionLoads(sec[:, rows.S_LIFT], sec[:, rows.S_SUCTION], sec[:, rows.S_SEP],
                             sec[:, rows.S_WE], sec[:, rows.S_GAMMA], dy)
 

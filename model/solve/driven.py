@@ -69,6 +69,7 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from tagpipe.model.errors import ModelInputError
+from tagpipe.model.jit import kernel_array
 from tagpipe.model.solve import driven_kernel, driven_steps
 from tagpipe.model.solve import kernels
 from tagpipe.model.solve import simulate as sim
@@ -453,14 +454,15 @@ def _run_batch(model, steady, cfg, t_ext, ext, origin_s, offset, h, starts, core
     win = np.stack([starts, y[:, 2], np.zeros(R), np.zeros(R), np.interp(starts, t_ext, ext["path"]),
                     np.floor(gait.cycle_fraction(starts) + 1e-6) + 1.0], axis=1)
     w_acc = acc.copy()
-    ff_c, ff_b = (np.ascontiguousarray(ext[k], dtype=float) for k in ("c_ff", "b_ff"))
+    ff_c, ff_b = (kernel_array(ext[k]) for k in ("c_ff", "b_ff"))
     if kernels.kernel_enabled() and kernels.kernel_data(model) is not None:
         # the whole step loop in one compiled call (the same arithmetic as the loop below)
         j = driven_steps.run_steps(
-            kernels.kernel_data(model), fields, *packed_rest, np.ascontiguousarray(starts, dtype=float),
+            kernels.kernel_struct(kernels.kernel_data(model)), fields, *packed_rest,
+            kernel_array(starts),
             float(dt), int(n_steps), int(save_every), y, y0, int(lay.n_hydro), int(nf),
-            np.ascontiguousarray(t_ext, dtype=float), np.ascontiguousarray(ext["speed"], dtype=float),
-            np.ascontiguousarray(ext["path"], dtype=float), ff_c, ff_b, ctrl, win, w_acc, prm, acc,
+            kernel_array(t_ext), kernel_array(ext["speed"]),
+            kernel_array(ext["path"]), ff_c, ff_b, ctrl, win, w_acc, prm, acc,
             updates, failed, fault, valid, t_save, saved)
     else:
         j = _reference_steps(model, lay, gait, fields, starts, dt, n_steps, save_every, y, y0, t_ext,

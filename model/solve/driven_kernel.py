@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from tagpipe.model.jit import kernel
-from tagpipe.model.solve.kernel_data import S_NM
+from tagpipe.model.jit import kernel, kernel_array, kernel_arrays
+from tagpipe.model.solve.kernel_data import S_NM, kernel_struct
 from tagpipe.model.solve.kernels import _evaluate_rows
 
 __all__ = ["pack_gait", "pack_law", "driven_stage", "law_stage", "rk4_rest"]
@@ -33,9 +33,8 @@ def pack_gait(gait):
     f = np.stack([gait.t0_s, gait.knot_spacing_s, gait.correction_from, gait.correction_to,
                   gait.bias_from_rad, gait.bias_to_rad, gait.blend_start_s, gait.blend_s,
                   gait.ramp_start_s, gait.ramp_s, gait.row.astype(float)], axis=1)
-    c = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
-    return (c(f), c(gait.amplitude_rad), c(gait.phase_rad), c(gait.bias_direction),
-            c(gait.polynomials))
+    return kernel_arrays((f, gait.amplitude_rad, gait.phase_rad, gait.bias_direction,
+                          gait.polynomials))
 
 
 @kernel
@@ -54,7 +53,7 @@ def _smooth(t, start, duration):
     return s, 0.0, 0.0
 
 
-@kernel(inline=False)
+@kernel
 def _gait_rows(fields, amp_rad, phase, direction, poly, t, th, rate, acc, sched, corr):
     B = t.shape[0]
     K = poly.shape[1] + 1
@@ -111,7 +110,7 @@ def _gait_rows(fields, amp_rad, phase, direction, poly, t, th, rate, acc, sched,
             acc[r, j] = s2[2 + j] + H2 * d + A * (G2 * sn + 2 * G1 * S1 + G * S2)
 
 
-@kernel(inline=False)
+@kernel(inline=True)
 def _stage(kd, fields, amp_rad, phase, direction, poly, t, y, nh, dy, aux, th, rate, sched,
            tau, ff, bf, vcm, corr):
     B = y.shape[0]
@@ -149,7 +148,7 @@ def _stage(kd, fields, amp_rad, phase, direction, poly, t, y, nh, dy, aux, th, r
         aux[r, 8] = -fpow[r]
 
 
-@kernel(inline=False)
+@kernel(inline=True)
 def _rk4_rest(kd, fields, amp_rad, phase, direction, poly, t, y, k1, a1, dt, y0, nh, y_new,
               acc_incr, bad):
     """Stages 2–4 of a classical RK4 step from k1 (dy) and a1 (aux) at t, and the step's state
@@ -210,11 +209,11 @@ def rk4_rest(kd, packed, t, y, k1, a1, dt: float, y0, n_hydro: int, bad):
         (dt/6)(a1 + 2 a2 + 2 a3 + a4), to add to the integrals.
     ``bad`` (B,) is set in place for rows with a non-finite stage input.
     """
-    c = np.ascontiguousarray
+    c = kernel_array
     y_new = np.empty(y.shape)
     acc_incr = np.empty(a1.shape)
-    _rk4_rest(kd, *packed, c(t, dtype=np.float64), c(y, dtype=np.float64), c(k1), c(a1),
-              float(dt), c(y0, dtype=np.float64), int(n_hydro), y_new, acc_incr, bad)
+    _rk4_rest(kernel_struct(kd), *packed, c(t), c(y), c(k1), c(a1), float(dt), c(y0), int(n_hydro), y_new,
+              acc_incr, bad)
     return y_new, acc_incr
 
 
@@ -224,11 +223,10 @@ def pack_law(law):
     f = np.stack([law.frequency_hz, law.cycle_offset, law.correction_from, law.correction_to,
                   law.bias_from_rad, law.bias_to_rad, law.blend_start_s, law.blend_s, law.ramp_s],
                  axis=1)
-    c = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
-    return (c(f), c(law.amplitude_rad), c(law.phase_rad), c(law.bias_rad), c(law.bias_direction))
+    return kernel_arrays((f, law.amplitude_rad, law.phase_rad, law.bias_rad, law.bias_direction))
 
 
-@kernel(inline=False)
+@kernel
 def _law_rows(fields, amp_rad, phase, bias, direction, t, th, rate, acc):
     """:meth:`tagpipe.model.gait.law.BendingLaw.evaluate`, row by row (same arithmetic)."""
     two_pi = 2 * np.pi
@@ -261,12 +259,12 @@ def law_stage(kd, packed, t, y, n_hydro: int):
     time ``t`` [s]."""
     B = y.shape[0]
     dy = np.empty(y.shape)
-    _law_rhs(kd, *packed, np.ascontiguousarray(np.broadcast_to(np.asarray(t, dtype=np.float64), (B,))),
-             np.ascontiguousarray(y, dtype=np.float64), int(n_hydro), dy)
+    _law_rhs(kernel_struct(kd), *packed, kernel_array(np.broadcast_to(np.asarray(t, dtype=np.float64), (B,))),
+             kernel_array(y), int(n_hydro), dy)
     return dy
 
 
-@kernel(inline=False)
+@kernel
 def _law_rhs(kd, fields, amp_rad, phase, bias, direction, t, y, nh, dy):
     B = y.shape[0]
     nm = int(kd.scal[S_NM])
@@ -318,6 +316,5 @@ def driven_stage(kd, packed, t, y, n_hydro: int, n_aux: int):
     out = (np.empty(y.shape), np.empty((B, n_aux)), np.empty((B, 3)), np.empty((B, 3)),
            np.empty((B, 7)), np.empty((B, 3)), np.empty((B, 2)), np.empty((B, 2)), np.empty((B, 2)),
            np.empty((B, 2)))
-    _stage(kd, *packed, np.ascontiguousarray(t, dtype=np.float64),
-           np.ascontiguousarray(y, dtype=np.float64), int(n_hydro), *out)
+    _stage(kernel_struct(kd), *packed, kernel_array(t), kernel_array(y), int(n_hydro), *out)
     return out

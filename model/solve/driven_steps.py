@@ -84,7 +84,7 @@ def _control_row(r, t, pitch, acc, sched, v_t, g_t, dt, fields, ctrl, win, w_acc
     win[r, 3] = win[r, 3] + g_t * dt
 
 
-@kernel(inline=False)
+@kernel
 def bookkeep(t, pitch, acc, sched, v_t, g_t, dt, fields, ctrl, win, w_acc, prm, updates):
     """:func:`_control_row` for every row (the reference path's per-step call).
 
@@ -125,7 +125,7 @@ def _fault(y, r, nf, length_m):
     return 0
 
 
-@kernel(inline=False)
+@kernel
 def run_steps(kd, fields, amp_rad, phase, direction, poly, starts, dt, n_steps, save_every, y, y0,
               nh, nf, t_ext, speed, path, c_ff, b_ff, ctrl, win, w_acc, prm, acc, updates, failed,
               fault, valid, t_save, saved):

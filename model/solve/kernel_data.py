@@ -15,16 +15,48 @@ from collections import namedtuple
 
 import numpy as np
 
-from tagpipe.model.jit import numba_available
+from tagpipe.model.fluke.rows import fluke_struct
+from tagpipe.model.jit import (StructProxy, StructType, cached_struct, define_struct, kernel,
+                               kernel_array, kernel_arrays, numba_available)
 
-__all__ = ["KernelData", "kernel_available", "kernel_enabled", "kernel_data"]
+__all__ = ["KernelData", "KernelStruct", "kernel_available", "kernel_enabled", "kernel_data",
+           "kernel_struct"]
 
 
-#: packed, read-only arrays of one parameter set (see :func:`kernel_data`)
+#: packed arrays of one parameter set, one array type throughout (see :func:`kernel_data`)
 KernelData = namedtuple("KernelData", [
     "scal", "amap", "T", "mass", "inertia", "xi", "zeta", "added_mu", "added_axial", "added_body",
     "grav_x", "grav_z", "modal", "modal_mass", "fluid_modal_mass", "hydro", "fins", "drag_w",
     "drag_body", "thin_w", "wet_area", "spring", "fluke"])
+
+
+
+class KernelStructType(StructType):
+    """The numba type of :class:`KernelStruct`."""
+
+
+class KernelStruct(StructProxy):
+    """A :class:`KernelData` as the one struct the compiled kernels take, its fluke a
+    :class:`~tagpipe.model.fluke.rows.FlukeStruct` (see :func:`tagpipe.model.jit.define_struct`)."""
+
+
+define_struct(KernelStructType, KernelStruct, KernelData._fields)
+
+
+@kernel
+def _kernel_struct(scal, amap, T, mass, inertia, xi, zeta, added_mu, added_axial, added_body,
+                   grav_x, grav_z, modal, modal_mass, fluid_modal_mass, hydro, fins, drag_w,
+                   drag_body, thin_w, wet_area, spring, fluke):
+    return KernelStruct(scal, amap, T, mass, inertia, xi, zeta, added_mu, added_axial, added_body,
+                        grav_x, grav_z, modal, modal_mass, fluid_modal_mass, hydro, fins, drag_w,
+                        drag_body, thin_w, wet_area, spring, fluke)
+
+
+def kernel_struct(kd: KernelData):
+    """``kd`` as the compiled kernels take it (built once per ``kd``): a :class:`KernelStruct`,
+    or ``kd`` itself where the kernels run as plain Python."""
+    return cached_struct(kd, lambda *f: _kernel_struct(*f[:-1], fluke_struct(f[-1])))
+
 
 # scalar slots of KernelData.scal
 S_NM, S_NADD, S_NDRAG, S_RHO, S_G, S_MTOT, S_GZ_TOTAL, _S_SIZE = range(8)
@@ -65,7 +97,7 @@ def _pack(model) -> KernelData:
     pts = model.points
     hb = model.hydro
     rho, g = model.water_density_kg_m3, model.gravity_m_s2
-    f64 = lambda a: np.ascontiguousarray(a, dtype=np.float64)  # noqa: E731
+    f64 = kernel_array
     # kinematic points in the kernel's order
     blocks = [chain.com, chain.added_points, pts.take(sl["hinge"]), pts.take(sl["friction"]),
               pts.take(sl["drag"]), pts.take(sl["fin_ref"]), pts.take(sl["fin_ac"])]
@@ -89,8 +121,8 @@ def _pack(model) -> KernelData:
         modal_mass, fluid_mass = mi.modal_mass_kg, mi.fluid_modal_mass_kg
     else:
         modal, modal_mass, fluid_mass = np.zeros((7, 0)), np.zeros((0, 0)), np.zeros((0, 0))
-    i64 = lambda a: np.ascontiguousarray(a, dtype=np.int64)  # noqa: E731
-    return KernelData(
+    i64 = lambda a: kernel_array(a, np.int64)  # noqa: E731
+    return kernel_arrays(KernelData(
         scal=scal, amap=f64(mb.angle_map(nm)), T=f64(mb.nu_from_qdot(nm)), mass=f64(chain.mass_kg),
         inertia=f64(chain.inertia_kg_m2 + chain.added_inertia_kg_m2), xi=f64(ps.xi), zeta=f64(ps.zeta),
         added_mu=f64(chain.added_mass_kg), added_axial=i64(chain.added_axial),
@@ -98,4 +130,4 @@ def _pack(model) -> KernelData:
         modal=f64(modal), modal_mass=f64(modal_mass), fluid_modal_mass=f64(fluid_mass),
         hydro=hydro_scalars(hb), fins=surface_coefficients(hb.fins), drag_w=f64(hb.drag_width_m2),
         drag_body=i64(hb.drag_body), thin_w=f64(thinning_weights(hb)), wet_area=f64(hb.wetted_area_m2),
-        spring=model.spring.constants(), fluke=model.fluke.packed())
+        spring=model.spring.constants(), fluke=model.fluke.packed()))

@@ -28,10 +28,10 @@ from tagpipe.model.body.chain_rows import (
 from tagpipe.model.body.hydro import body_loads
 from tagpipe.model.fluke.rows import SCRATCH_ROWS, fluke_loads, scratch_width
 from tagpipe.model.fluke.spring import spring_torque
-from tagpipe.model.jit import kernel
+from tagpipe.model.jit import kernel, kernel_array
 from tagpipe.model.solve.kernel_data import (  # noqa: F401  (re-exported)
     N_BODIES, S_G, S_GZ_TOTAL, S_MTOT, S_NADD, S_NDRAG, S_NM, S_RHO, KernelData, kernel_available,
-    kernel_data, kernel_enabled)
+    kernel_data, kernel_enabled, kernel_struct)
 
 __all__ = ["KernelData", "kernel_available", "kernel_enabled", "kernel_data", "evaluate_kernel"]
 
@@ -173,14 +173,14 @@ def _rows(kd, q_free, qd_free, states, th_p, rate_p, acc_p, freq, qdd_out, tau_o
         vcm_out[r, 1] = vcz / sc[S_MTOT]
 
 
-@kernel
+@kernel(inline=True)
 def _evaluate_rows(kd, q_free, qd_free, states, th_p, rate_p, acc_p, freq, qdd_out, tau_out,
                    dstate_out, ff_out, bf_out, vcm_out, aoa_out, spring_out, modal_out, fpow_out):
     """:func:`_rows` without the matrices (the compiled stages of the runs)."""
-    none = np.empty((0, 0, 0))
+    # the matrices' types of evaluate_kernel, so that _rows compiles once for both
     _rows(kd, q_free, qd_free, states, th_p, rate_p, acc_p, freq, qdd_out, tau_out, dstate_out,
-          ff_out, bf_out, vcm_out, aoa_out, spring_out, modal_out, fpow_out, none, none[:, 0],
-          none[:, 0])
+          ff_out, bf_out, vcm_out, aoa_out, spring_out, modal_out, fpow_out, np.empty((0, 0, 0)),
+          np.empty((0, 0)), np.empty((0, 0)))
 
 
 def evaluate_kernel(kd: KernelData, q_free, qd_free, fluke_states, joint_angle_rad, joint_rate_rad_s,
@@ -196,18 +196,17 @@ def evaluate_kernel(kd: KernelData, q_free, qd_free, fluke_states, joint_angle_r
         the q-space mass matrix (B, 7 + N, 7 + N), bias and generalised forces (B, 7 + N) (rows
         0 without ``keep_matrices``).
     """
-    c = np.ascontiguousarray
-    qf = c(q_free, dtype=np.float64)
+    c = kernel_array
+    qf = c(q_free)
     B = qf.shape[0]
     nm = int(kd.scal[S_NM])
     nq = 7 + nm
-    st = c(fluke_states, dtype=np.float64)
+    st = c(fluke_states)
     Bm = B if keep_matrices else 0
     out = (np.empty((B, 4 + nm)), np.empty((B, 3)), np.empty((B, st.shape[1])), np.empty((B, 2)),
            np.empty((B, 2)), np.empty((B, 2)), np.empty(B), np.empty(B), np.empty((B, nm)),
            np.empty(B), np.empty((Bm, nq, nq)), np.empty((Bm, nq)), np.empty((Bm, nq)))
     freq = np.broadcast_to(np.asarray(frequency_hz, dtype=np.float64), (B,))
-    _rows(kd, qf, c(qd_free, dtype=np.float64), st, c(joint_angle_rad, dtype=np.float64),
-          c(joint_rate_rad_s, dtype=np.float64), c(joint_acceleration_rad_s2, dtype=np.float64),
-          c(freq), *out)
+    _rows(kernel_struct(kd), qf, c(qd_free), st, c(joint_angle_rad), c(joint_rate_rad_s),
+          c(joint_acceleration_rad_s2), c(freq), *out)
     return out

@@ -199,14 +199,19 @@ def choose_time_step(model: SwimmerModel, gait: SinusoidalGait, y0: np.ndarray, 
     lay = state_layout(model)
     dyn = lay.dynamic
     nd = dyn.stop
-    base = rhs(model, gait, 0.0, y0)[:, dyn]
     B = y0.shape[0]
-    jac = np.empty((B, nd, nd))
-    for k in range(nd):
-        eps = 1e-6 * max(1.0, float(np.max(np.abs(y0[:, k]))))
-        yp = y0.copy()
-        yp[:, k] += eps
-        jac[:, :, k] = (rhs(model, gait, 0.0, yp)[:, dyn] - base) / eps
+    # the prescribed joints do not depend on the state: the gait once, then the base state and
+    # its nd perturbations as one batch of the right-hand side (row k·B + b: state k − 1 of row b)
+    th, rate, acc = (np.tile(a, (nd + 1, 1)) for a in gait.evaluate(0.0))
+    eps = 1e-6 * np.maximum(1.0, np.max(np.abs(y0[:, :nd]), axis=0))
+    ys = np.repeat(y0[None], nd + 1, axis=0)
+    ys[1 + np.arange(nd), :, np.arange(nd)] += eps[:, None]
+    ys = ys.reshape((nd + 1) * B, -1)
+    ev = evaluate(model, ys[:, lay.q_free], ys[:, lay.qd_free], ys[:, lay.hydro], th, rate, acc,
+                  np.tile(np.broadcast_to(gait.frequency_hz, (B,)), nd + 1))
+    dy = np.concatenate([ys[:, lay.qd_free], ev.qdd_free, ev.fluke_state_derivative], axis=1)
+    dy = dy.reshape(nd + 1, B, -1)[:, :, :nd]
+    jac = np.moveaxis((dy[1:] - dy[0]) / eps[:, None, None], 0, -1)
     lam = np.max(np.abs(np.linalg.eigvals(jac)))
     f_max = float(np.max(gait.frequency_hz)) if gait.batch else 0.0
     candidates = [max_step_s]
