@@ -45,8 +45,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from tagpipe.model.gait.params import ControlParams
+from tagpipe.model.jit import kernel
 
-__all__ = ["ControllerState", "initial_controller_state", "update_controllers"]
+__all__ = ["ControllerState", "initial_controller_state", "update_controllers", "controller_law",
+           "gains"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +88,38 @@ def initial_controller_state(batch: int, amplitude_correction=0.0,
     return ControllerState(c, b, np.full(batch, np.nan), np.full(batch, np.nan), np.full(batch, np.nan))
 
 
+@kernel
+def controller_law(c, b, e_prev, eps_prev, rho_prev, e, eps, rho, gains):
+    """One update of both laws for one row (the module docstring's equations; the one
+    implementation, also run inside the driven run's compiled step loop).
+
+    ``c`` [-], ``b`` [rad]: corrections in force; ``e_prev``, ``eps_prev``, ``rho_prev``: the last
+    cycle's errors (NaN: none, so no proportional or derivative kick); ``e`` [-], ``eps``,
+    ``rho`` [rad]: this cycle's; ``gains`` (:func:`gains`).  Returns the new (c, b).
+    """
+    de = 0.0 if np.isnan(e_prev) else e - e_prev
+    deps = 0.0 if np.isnan(eps_prev) else eps - eps_prev
+    drho = 0.0 if np.isnan(rho_prev) else rho - rho_prev
+    c_new = c - (1.0 + c) * (gains[0] * de + gains[1] * e)
+    b_new = b + gains[2] * deps + gains[3] * eps + gains[4] * drho
+    return min(max(c_new, -gains[5]), gains[5]), min(max(b_new, -gains[6]), gains[6])
+
+
+def gains(params: ControlParams) -> np.ndarray:
+    """(K_P^U, K_I^U, K_P^γ, K_I^γ, K_D^γ, max |c|, max |b| [rad]) of :func:`controller_law`."""
+    return np.array([params.speed_proportional_gain, params.speed_integral_gain,
+                     params.path_proportional_gain, params.path_integral_gain,
+                     params.path_derivative_gain, params.max_amplitude_correction,
+                     params.max_bias_correction_rad], dtype=float)
+
+
+@kernel(inline=False)
+def _update_rows(c, b, e_prev, eps_prev, rho_prev, e, eps, rho, g, c_out, b_out):
+    for r in range(c.shape[0]):
+        c_out[r], b_out[r] = controller_law(c[r], b[r], e_prev[r], eps_prev[r], rho_prev[r], e[r],
+                                            eps[r], rho[r], g)
+
+
 def update_controllers(params: ControlParams, state: ControllerState, mean_speed_mps,
                        target_speed_mps, path_angle_rad, turn_rad) -> ControllerState:
     """One per-cycle update of both PI laws (see the module docstring).
@@ -108,17 +142,13 @@ def update_controllers(params: ControlParams, state: ControllerState, mean_speed
     ControllerState
         New corrections and the errors of this cycle.
     """
-    e = np.asarray(mean_speed_mps, dtype=float) / np.asarray(target_speed_mps, dtype=float) - 1.0
-    eps = np.asarray(path_angle_rad, dtype=float) - params.target_path_angle_rad
-    rho = np.asarray(turn_rad, dtype=float)
-    # first update: no previous error, so no proportional or derivative kick
-    de = np.where(np.isnan(state.speed_error), 0.0, e - state.speed_error)
-    deps = np.where(np.isnan(state.path_error_rad), 0.0, eps - state.path_error_rad)
-    drho = np.where(np.isnan(state.turn_rad), 0.0, rho - state.turn_rad)
-    c = state.amplitude_correction - (1.0 + state.amplitude_correction) * (
-        params.speed_proportional_gain * de + params.speed_integral_gain * e)
-    b = (state.bias_correction_rad + params.path_proportional_gain * deps
-         + params.path_integral_gain * eps + params.path_derivative_gain * drho)
-    c = np.clip(c, -params.max_amplitude_correction, params.max_amplitude_correction)
-    b = np.clip(b, -params.max_bias_correction_rad, params.max_bias_correction_rad)
+    B = np.shape(state.amplitude_correction)[0]
+    row = lambda a: np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (B,)))  # noqa: E731
+    e = row(np.asarray(mean_speed_mps, dtype=float) / np.asarray(target_speed_mps, dtype=float) - 1.0)
+    eps = row(np.asarray(path_angle_rad, dtype=float) - params.target_path_angle_rad)
+    rho = row(turn_rad)
+    c, b = np.empty(B), np.empty(B)
+    _update_rows(row(state.amplitude_correction), row(state.bias_correction_rad),
+                 row(state.speed_error), row(state.path_error_rad), row(state.turn_rad), e, eps, rho,
+                 gains(params), c, b)
     return ControllerState(c, b, e, eps, rho)

@@ -78,7 +78,7 @@ from tagpipe.model.solve.driven_kernel import _BD, _BF, _BS, _BT, _CF, _CT
 from tagpipe.model.solve.driven_output import (DrivenResult, _heave, _interpolate_part,
                                          _Stitcher)
 from tagpipe.model.solve.integrate import rk4_step
-from tagpipe.model.gait.control import initial_controller_state
+from tagpipe.model.gait.control import gains, initial_controller_state
 from tagpipe.model.gait.law import BendingLaw
 from tagpipe.model.gait.params import SteadyConfig
 from tagpipe.model.gait.scheduled import ScheduledGait
@@ -427,12 +427,11 @@ def _run_batch(model, steady, cfg, t_ext, ext, origin_s, offset, h, starts, core
                                          origin_s, offset)
     c = steady.control
     g_p, g_u = cfg.path_gain_scale, cfg.speed_gain_scale
-    # gains, bounds, the path target (the scheduled one replaces it: 0 here), blend, speed limit
-    prm = np.array([c.speed_proportional_gain * g_u, c.speed_integral_gain * g_u,
-                    c.path_proportional_gain * g_p, c.path_integral_gain * g_p,
-                    c.path_derivative_gain * g_p, c.max_amplitude_correction,
-                    c.max_bias_correction_rad, 0.0, c.blend_cycles,
-                    cfg.max_speed_factor * float(ext["speed"].max()), model.morphology.length_m])
+    # the controller law's gains and bounds, the path target (the scheduled one replaces it: 0
+    # here), blend, speed limit, body length
+    prm = np.concatenate([gains(c) * np.array([g_u, g_u, g_p, g_p, g_p, 1.0, 1.0]),
+                          [0.0, c.blend_cycles, cfg.max_speed_factor * float(ext["speed"].max()),
+                           model.morphology.length_m]])
     n_save = n_steps // save_every + 1
     nf = lay.n_free
     widths = {**driven_steps.SAVE_COLUMNS, "q": nf}

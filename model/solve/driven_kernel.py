@@ -149,6 +149,15 @@ def _stage(kd, fields, amp_rad, phase, direction, poly, t, y, nh, dy, aux, th, r
 
 
 @kernel(inline=True)
+def stage_outputs(B):
+    """The per-stage outputs of :func:`_stage` besides dy and aux, for B rows: θ, θ̇ (B, 3),
+    schedules (B, 7), joint torque (B, 3), fluke force, body force, CoM velocity and corrections
+    (B, 2) each."""
+    return (np.empty((B, 3)), np.empty((B, 3)), np.empty((B, 7)), np.empty((B, 3)),
+            np.empty((B, 2)), np.empty((B, 2)), np.empty((B, 2)), np.empty((B, 2)))
+
+
+@kernel(inline=True)
 def _rk4_rest(kd, fields, amp_rad, phase, direction, poly, t, y, k1, a1, dt, y0, nh, y_new,
               acc_incr, bad):
     """Stages 2–4 of a classical RK4 step from k1 (dy) and a1 (aux) at t, and the step's state
@@ -163,14 +172,7 @@ def _rk4_rest(kd, fields, amp_rad, phase, direction, poly, t, y, k1, a1, dt, y0,
     aa = np.empty((3, B, na))
     yy = np.empty((B, n))
     ts = np.empty(B)
-    th = np.empty((B, 3))
-    rate = np.empty((B, 3))
-    sched = np.empty((B, 7))
-    tau = np.empty((B, 3))
-    ff = np.empty((B, 2))
-    bf = np.empty((B, 2))
-    vcm = np.empty((B, 2))
-    corr = np.empty((B, 2))
+    th, rate, sched, tau, ff, bf, vcm, corr = stage_outputs(B)
     for st in range(3):
         hs = dt if st == 2 else h2
         for r in range(B):
@@ -313,8 +315,6 @@ def driven_stage(kd, packed, t, y, n_hydro: int, n_aux: int):
         last the amplitude and bias corrections in force, c [-] and b [rad].
     """
     B = y.shape[0]
-    out = (np.empty(y.shape), np.empty((B, n_aux)), np.empty((B, 3)), np.empty((B, 3)),
-           np.empty((B, 7)), np.empty((B, 3)), np.empty((B, 2)), np.empty((B, 2)), np.empty((B, 2)),
-           np.empty((B, 2)))
+    out = (np.empty(y.shape), np.empty((B, n_aux)), *stage_outputs.py_func(B))
     _stage(kernel_struct(kd), *packed, kernel_array(t), kernel_array(y), int(n_hydro), *out)
     return out

@@ -9,7 +9,8 @@ preallocated arrays, it runs inside the compiled loop :func:`run_steps` (one cal
 as :func:`bookkeep`, after each numpy stage of the reference path.
 
 The controllers act on the gait's packed per-row fields (:func:`tagpipe.model.solve.driven_kernel.pack_gait`)
-in place, with the arithmetic of :func:`tagpipe.model.gait.control.update_controllers` and
+in place, with :func:`tagpipe.model.gait.control.controller_law` (the law of
+:func:`~tagpipe.model.gait.control.update_controllers`) and the arithmetic of
 :meth:`~tagpipe.model.gait.scheduled.ScheduledGait.with_corrections`.
 
 State arrays (rows R): ``ctrl`` (R, 5) the corrections c [-], b [rad] and the last errors e [-],
@@ -24,9 +25,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from tagpipe.model.gait.control import controller_law
 from tagpipe.model.jit import kernel
 from tagpipe.model.solve.driven_output import _CUM, _INST
-from tagpipe.model.solve.driven_kernel import _BD, _BF, _BS, _BT, _CF, _CT, _rk4_rest, _smooth, _stage
+from tagpipe.model.solve.driven_kernel import (_BD, _BF, _BS, _BT, _CF, _CT, _rk4_rest, _smooth,
+                                              _stage, stage_outputs)
 from tagpipe.model.solve.state_bounds import (MAX_FLUKE_DEFLECTION_RAD, MAX_PITCH_RAD,
                                               MAX_RATE_RAD_S, MAX_SPEED_MPS)
 
@@ -53,17 +56,12 @@ def _control_row(r, t, pitch, acc, sched, v_t, g_t, dt, fields, ctrl, win, w_acc
             u_mean = (acc[r, 5] - w_acc[r, 5]) / span_safe
             gamma = np.arctan2(-(acc[r, 7] - w_acc[r, 7]), acc[r, 6] - w_acc[r, 6])
             target = max(win[r, 2] / span_safe, 1e-6)
-            # update_controllers: velocity-form PI (speed) and PID (path), no kick on the first
+            # the controllers' update (velocity-form PI on speed, PID on the path)
             e = u_mean / target - 1.0
             eps = (gamma - win[r, 3] / span_safe) - prm[7]
             rho = (pitch - win[r, 1]) - (g_t - win[r, 4])
-            de = 0.0 if np.isnan(ctrl[r, 2]) else e - ctrl[r, 2]
-            deps = 0.0 if np.isnan(ctrl[r, 3]) else eps - ctrl[r, 3]
-            drho = 0.0 if np.isnan(ctrl[r, 4]) else rho - ctrl[r, 4]
-            c = ctrl[r, 0] - (1.0 + ctrl[r, 0]) * (prm[0] * de + prm[1] * e)
-            b = ctrl[r, 1] + prm[2] * deps + prm[3] * eps + prm[4] * drho
-            c = min(max(c, -prm[5]), prm[5])
-            b = min(max(b, -prm[6]), prm[6])
+            c, b = controller_law(ctrl[r, 0], ctrl[r, 1], ctrl[r, 2], ctrl[r, 3], ctrl[r, 4], e,
+                                  eps, rho, prm)
             ctrl[r, 0], ctrl[r, 1], ctrl[r, 2], ctrl[r, 3], ctrl[r, 4] = c, b, e, eps, rho
             # with_corrections: blend from the corrections in force at t
             s, _, _ = _smooth(t, fields[r, _BS], fields[r, _BD])
@@ -144,14 +142,7 @@ def run_steps(kd, fields, amp_rad, phase, direction, poly, starts, dt, n_steps, 
     na = acc.shape[1]
     k1 = np.empty((B, n))
     a1 = np.empty((B, na))
-    th = np.empty((B, 3))
-    rate = np.empty((B, 3))
-    sched = np.empty((B, 7))
-    tau = np.empty((B, 3))
-    ff = np.empty((B, 2))
-    bf = np.empty((B, 2))
-    vcm = np.empty((B, 2))
-    corr = np.empty((B, 2))
+    th, rate, sched, tau, ff, bf, vcm, corr = stage_outputs(B)
     t = np.empty(B)
     yy = np.empty((B, n))
     y_new = np.empty((B, n))
