@@ -22,7 +22,7 @@ __all__ = ["N_BODIES", "chain_angles", "point_velocities", "point_jacobian", "ad
 N_BODIES = 5
 
 
-@kernel
+@kernel(inline=True)
 def chain_angles(amap, q, qd, th, om, cth, sth, om2):
     """Body angles θ_b [rad], rates ω_b [rad/s], their cosines, sines and ω_b² from q, q̇."""
     for b in range(N_BODIES):
@@ -38,7 +38,7 @@ def chain_angles(amap, q, qd, th, om, cth, sth, om2):
         om2[b] = w * w
 
 
-@kernel
+@kernel(inline=True)
 def point_velocities(xi, ze, vx0, vz0, om, cth, sth, vel):
     """Velocities (x, z) [m/s] of every point into ``vel`` (P, 2), for the head's velocity (vx0, vz0)."""
     for p in range(xi.shape[0]):
@@ -52,7 +52,7 @@ def point_velocities(xi, ze, vx0, vz0, om, cth, sth, vel):
         vel[p, 1] = vz
 
 
-@kernel
+@kernel(inline=True)
 def point_jacobian(xi, ze, p, cth, sth, om2, jb):
     """Fill ``jb`` (5, 2) with ∂(point p's position)/∂θ_b [m/rad] and return its centripetal
     acceleration −Σ ω_b² r_b (x, z) [m/s²]."""
@@ -68,7 +68,7 @@ def point_jacobian(xi, ze, p, cth, sth, om2, jb):
     return ax, az
 
 
-@kernel
+@kernel(inline=True)
 def add_point_force(xi, ze, p, cth, sth, fx, fz, Qn):
     """Add the generalised force of a force (fx, fz) [N] at point p to Qn (ν space) [N, N m]."""
     Qn[0] += fx
@@ -77,7 +77,7 @@ def add_point_force(xi, ze, p, cth, sth, fx, fz, Qn):
         Qn[2 + b] += ze[p, b] * (cth[b] * fx - sth[b] * fz) - xi[p, b] * (sth[b] * fx + cth[b] * fz)
 
 
-@kernel
+@kernel(inline=True)
 def add_point_forces(xi, ze, p0, cth, sth, f, Qn):
     """Add the generalised forces of forces f (P, 2) [N] at the points p0.. p0 + P − 1 to Qn (ν
     space) [N, N m] and return their sum (x, z) [N]."""

@@ -39,7 +39,7 @@ __all__ = ["BodyHydro", "ittc_friction_coefficient", "hydro_scalars", "thinning_
            "thinning_coefficient", "thinning_factors", "body_loads"]
 
 
-@kernel
+@kernel(inline=True)
 def ittc_friction_coefficient(reynolds):
     """ITTC-1957 model–ship correlation line C_f = 0.075/(log₁₀ Re − 2)² [-]."""
     lg = np.log10(reynolds) - 2.0
@@ -108,7 +108,7 @@ def thinning_weights(hb: BodyHydro) -> np.ndarray:
     return hb.drag_width_m2 / totals[hb.drag_body]
 
 
-@kernel
+@kernel(inline=True)
 def thinning_coefficient(speed_mps, hs):
     """k_bl(Re) = k_bl,ref C_f(Re_ref)² Re_ref / (C_f(Re)² Re) for an axial speed |u| [m/s] [-]
     (``hs``: :func:`hydro_scalars`).
@@ -124,7 +124,7 @@ def thinning_coefficient(speed_mps, hs):
     return hs[H_THINNING] * (cref * cref * re_ref / (ci * ci * re))
 
 
-@kernel
+@kernel(inline=True)
 def thinning_factors(hs, drag_body, thin_w, u_seg, vn_d, thin):
     """Boundary-layer-thinning factor on each segment's skin friction into ``thin`` (4,) [-]: the
     breadth-weighted mean over the segment's cross-flow points of √(1 + k_bl |v_n|/|u|), for the

@@ -63,7 +63,7 @@ def surface_coefficients(s: LiftingSurface) -> np.ndarray:
                      s.profile_drag_coefficient, s.stall_angle_rad, s.s1_rad, s.s2_rad], dtype=float)
 
 
-@kernel
+@kernel(inline=True)
 def separation_point(beta, a1, s1, s2):
     """Static trailing-edge separation point f(β) ∈ [0.04, 1] [-] for a flow angle β ≥ 0 [rad],
     stall angle α₁ and widths S₁, S₂ [rad]."""

@@ -36,7 +36,7 @@ from tagpipe.model.jit import kernel
 __all__ = ["DynamicStall", "static_separation", "kirchhoff", "kirchhoff_factor", "separation_from_polar"]
 
 
-@kernel
+@kernel(inline=True)
 def static_separation(alpha_rad, a1_rad, s1_rad, s2_rad):
     """f(α) of the static law (module docstring) for one angle α [rad], with α₁, S₁, S₂ [rad]:
     the one source that the lifting line's sections (:func:`tagpipe.model.fluke.rows.ullt_section`)
@@ -53,7 +53,7 @@ def _static_separation_array(alpha_rad, a1_rad, s1_rad, s2_rad, out):
         out[i] = static_separation(alpha_rad[i], a1_rad, s1_rad, s2_rad)
 
 
-@kernel
+@kernel(inline=True)
 def kirchhoff(f):
     """((1 + √f)/2)², the lift reduction of trailing-edge separation, for one f (clipped to
     [0, 1]) [-]."""

@@ -83,7 +83,7 @@ SCRATCH_ROWS = 12
 S_WE, S_LIFT, S_SUCTION, S_SEP, S_GAMMA, S_D1, S_D2, S_UT = range(8)
 
 
-@kernel
+@kernel(inline=True)
 def scratch_width(fd):
     """Columns of the scratch array (SCRATCH_ROWS, width) that :func:`fluke_loads` needs."""
     return max(2 * int(fd.scal[F_NST]), 2 + 2 * int(fd.scal[F_NM]), 1)

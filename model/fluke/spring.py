@@ -83,7 +83,7 @@ class BallVertebraSpring:
         return self.stiffness_scale(frequency_hz) * (0.5 * kl * a ** 2 + kq * a ** 3 / 3.0)
 
 
-@kernel
+@kernel(inline=True)
 def spring_torque(theta_rad, rate_rad_s, frequency_hz, k):
     """Spring + damper torque on the fluke about the ball vertebra [N m] for θ_F [rad], θ̇_F
     [rad/s], the gait frequency [Hz] and the constants ``k`` (:meth:`BallVertebraSpring.constants`)."""

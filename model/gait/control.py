@@ -88,7 +88,7 @@ def initial_controller_state(batch: int, amplitude_correction=0.0,
     return ControllerState(c, b, np.full(batch, np.nan), np.full(batch, np.nan), np.full(batch, np.nan))
 
 
-@kernel
+@kernel(inline=True)
 def controller_law(c, b, e_prev, eps_prev, rho_prev, e, eps, rho, gains):
     """One update of both laws for one row (the module docstring's equations; the one
     implementation, also run inside the driven run's compiled step loop).

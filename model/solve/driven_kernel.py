@@ -37,7 +37,7 @@ def pack_gait(gait):
                           gait.polynomials))
 
 
-@kernel
+@kernel(inline=True)
 def _smooth(t, start, duration):
     """Quintic smoothstep and its two rates (tagpipe.model.gait.law.smoothstep, one value)."""
     if duration > 0:

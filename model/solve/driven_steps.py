@@ -42,7 +42,7 @@ SAVE_COLUMNS = {**_INST, **_CUM}
 FAULTS = (None, "non-finite", "runaway", "speed")
 
 
-@kernel
+@kernel(inline=True)
 def _control_row(r, t, pitch, acc, sched, v_t, g_t, dt, fields, ctrl, win, w_acc, prm, updates):
     """One row after a stage at ``t``: a finished cycle updates the controllers and starts a new
     blend; a glide or a finished cycle restarts the window (see :mod:`tagpipe.model.solve.driven`)."""
@@ -104,7 +104,7 @@ def bookkeep(t, pitch, acc, sched, v_t, g_t, dt, fields, ctrl, win, w_acc, prm, 
                      prm, updates)
 
 
-@kernel
+@kernel(inline=True)
 def _fault(y, r, nf, length_m):
     """Fault code of row r of a state batch after a step: 1 non-finite, 2 beyond the bounds of
     :mod:`tagpipe.model.solve.state_bounds`, else 0."""
