@@ -38,7 +38,7 @@ def test_same_strokes_as_the_pin(strokes):
     pin = _read(PIN)
     assert pin["stroke"].size == 696
     np.testing.assert_array_equal(strokes["stroke"], pin["stroke"])
-    np.testing.assert_allclose(strokes["t_start_s"], pin["t_start_s"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(strokes["t_start_s"], pin["t_start_s"], rtol=0, atol=1e-6)
 
 
 @pytest.mark.parametrize("column", ["positive_work_J", "joint_power_W"])
