@@ -16,8 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["kernel", "numba_available", "kernel_array", "kernel_arrays", "StructType",
-           "StructProxy", "define_struct", "structs_enabled",
-           "cached_struct"]
+           "StructProxy", "define_struct", "structs_enabled", "cached_struct"]
 
 try:  # numba is a dependency, but the source must keep running without it
     from numba import config as _config
@@ -39,10 +38,11 @@ def kernel(func=None, *, inline: bool = False):
     """Compile ``func`` with numba (``nogil``, cached next to its module, numpy error model); the
     plain function where numba is missing (also reachable as ``.py_func`` when compiled).
 
-    A part stays a compiled function of its own, which its callers link; only a thin wrapper over
-    other parts is inlined at numba's IR level (``inline=True``).  Each compiled function that
-    links the right-hand side lowers and links it again (2.5–3.5 s per function on a cold run),
-    and IR-inlining a large part types it again in every caller.
+    A part stays a compiled function of its own, which its callers link; thin wrappers and tiny
+    parts are inlined at numba's IR level (``inline=True``).  Each compiled function that links
+    the right-hand side lowers and links it again (2.5–3.5 s per function on a cold run), and
+    IR-inlining a large part types it again in every caller (all parts inlined: 25 s of compile
+    against 21 s linked).
     """
     if func is None:
         return lambda f: kernel(f, inline=inline)
@@ -99,9 +99,8 @@ def define_struct(type_class, proxy_class, fields) -> None:
     The kernels take a packed table as one struct (a pointer) instead of a namedtuple, which
     numba flattens into every signature and call (ten small functions over a 60-array tuple
     compile in 7.2 s, over a struct in 0.65 s; the right-hand side and the step loop of a cold
-    run in 21 s instead of 24 s).  Instances are
-    built by a compiled, cached factory that calls ``proxy_class(*fields)``, so that no
-    constructor compiles on a warm run.
+    run in 21 s instead of 24 s).  Instances are built by a compiled, cached factory that calls
+    ``proxy_class(*fields)``, so that no constructor compiles on a warm run.
     """
     if _NUMBA:
         _structref.register(type_class)

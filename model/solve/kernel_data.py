@@ -30,7 +30,6 @@ KernelData = namedtuple("KernelData", [
     "drag_body", "thin_w", "wet_area", "spring", "fluke"])
 
 
-
 class KernelStructType(StructType):
     """The numba type of :class:`KernelStruct`."""
 
