@@ -4,9 +4,10 @@ varies independently of the speed, processed with the tag-driven and the gait-la
 For each seed, with and without a speed sensor: a ``--minutes`` record from
 :func:`tagpipe.synth.model_driven.simulate_model_plan` with ``amplitude_variation``, written as
 animaltags NetCDF and run through :func:`tagpipe.run.pipeline.process_deployment` once per
-amplitude source; prints per source the median / 90th percentile of |estimate/truth − 1| and
-Pearson r of the per-stroke positive work and joint power, the joint-power band's ±1σ/±3σ
-coverage (:mod:`tagpipe.synth.truth_compare`), the drag factor and the model-to-fused speed.
+amplitude source (priors 0: the synthetic animal is the parameter set); prints per source
+the median / 90th percentile of |estimate/truth − 1| and Pearson r of the per-stroke positive
+work and joint power, the joint-power band's ±1σ/±3σ coverage
+(:mod:`tagpipe.synth.truth_compare`), the drag factor and the model-to-fused speed.
 The acceptance test is ``tests/test_roundtrip_amplitude.py`` (slow); this prints its figures.
 
 Usage::
@@ -37,6 +38,7 @@ def main() -> None:
     from tagpipe.run.pipeline import process_deployment
     from tagpipe.run.run_config import RunConfig
     from tagpipe.stages.bending.config import BendingConfig
+    from tagpipe.stages.energetics.core import EnergeticsConfig
     from tagpipe.synth.model_driven import deployment_from_run, simulate_model_plan
     from tagpipe.synth.truth_compare import round_trip_figures
 
@@ -51,7 +53,10 @@ def main() -> None:
                 write_animaltags_netcdf(res.deployment, path)
                 truth = res.truth.tables["model_strokes"]
                 for src in args.sources:
-                    config = RunConfig(bending=BendingConfig(amplitude_source=src))
+                    config = RunConfig(bending=BendingConfig(amplitude_source=src),
+                                       energetics=EnergeticsConfig(
+                                           prior_mass_rel_std=0.0, prior_fluke_area_rel_std=0.0,
+                                           prior_stiffness_rel_std=0.0))
                     s = process_deployment(path, config, Path(tmp) / f"out_{seed}_{sensor}_{src}")
                     df = pd.read_csv(s.strokes_csv_path)
                     fig = round_trip_figures(df, truth)

@@ -8,6 +8,10 @@ and a weak stroke at one speed.  The
 constants of the estimate (``tag_model_std`` …) were set on seed 11; these tests use other seeds.
 The fast test is a 5-minute record with a speed sensor; the slow ones are the acceptance runs
 (30 min, three seeds, with and without a speed sensor).
+
+The synthetic animal is the parameter set, so its priors are 0 here (``[energetics]
+prior_*_rel_std = 0``): the band then holds the amplitude's σ, the fused speed's level through the
+inverse and the model's per-stroke σ (``band_model_rel_std``, calibrated on seed 11).
 """
 
 from __future__ import annotations
@@ -15,6 +19,16 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+
+
+def _known_animal():
+    from tagpipe.stages.energetics.core import EnergeticsConfig
+
+    return EnergeticsConfig(prior_mass_rel_std=0.0, prior_fluke_area_rel_std=0.0,
+                            prior_stiffness_rel_std=0.0)
+
+
+KNOWN_ANIMAL = _known_animal()
 
 
 def _run(tmp_path, duration_s, seed, speed_sensor, source="tag"):
@@ -30,7 +44,8 @@ def _run(tmp_path, duration_s, seed, speed_sensor, source="tag"):
     write_animaltags_netcdf(res.deployment, path)
     out = {}
     for src in ([source] if isinstance(source, str) else source):
-        config = RunConfig(bending=BendingConfig(amplitude_source=src))
+        config = RunConfig(bending=BendingConfig(amplitude_source=src),
+                           energetics=KNOWN_ANIMAL)
         summary = process_deployment(path, config, tmp_path / f"out_{src}")
         assert summary.status in ("ok", "model-mismatch"), summary.error
         out[src] = pd.read_csv(summary.strokes_csv_path), summary
@@ -65,18 +80,11 @@ def test_five_minute_amplitude_variation_round_trip(tmp_path):
     assert base["positive_work_J"][0] > 2 * fig["positive_work_J"][0], base
 
 
-def _band_gap(reason):
-    return pytest.mark.xfail(strict=True, reason=reason)
-
-
-#: benchmarks/bench_amplitude_roundtrip.py prints every case's figures.  Three miss the band's
-#: bar with tag_model_std = 0.025 (calibrated on seed 11: 0.684 / 0.784): the band is
-#: amplitude-only; without a speed sensor its core is too wide (±1σ 78.5–81.4 % on seeds 1–3),
-#: with one its tails are light (±3σ 96.4–97.2 %).  The errors themselves meet the bar.
-CASES = [pytest.param(1, True), pytest.param(1, False), pytest.param(2, True),
-         pytest.param(2, False, marks=_band_gap("joint-power ±1σ band covers 80.2 % (bar 80 %)")),
-         pytest.param(3, True, marks=_band_gap("joint-power ±3σ band covers 96.4 % (bar 97 %)")),
-         pytest.param(3, False, marks=_band_gap("joint-power ±1σ band covers 81.4 % (bar 80 %)"))]
+#: benchmarks/bench_amplitude_roundtrip.py prints every case's figures.  Joint-power band on seeds
+#: 1–3 (with / without a speed sensor): ±1σ 0.715 / 0.762, 0.732 / 0.782, 0.688 / 0.772; ±3σ
+#: 0.977 / 0.981, 0.976 / 0.981, 0.973 / 0.977.  Before the response-run exponent and the model's
+#: σ, three of these six missed the bar (±1σ 0.802, 0.814; ±3σ 0.964).
+CASES = [(1, True), (1, False), (2, True), (2, False), (3, True), (3, False)]
 
 
 @pytest.mark.slow

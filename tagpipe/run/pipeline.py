@@ -48,6 +48,7 @@ import numpy as np
 
 from tagpipe.stages.energetics import core as te
 from tagpipe.stages.energetics.damage_window import deployment_damage_window
+from tagpipe.stages.energetics.inverse_response import band_response
 from tagpipe.stages.energetics.sensitivity import PowerSpeedSensitivity, band_sensitivity
 from tagpipe.deployment import Deployment, OrientationTable
 from tagpipe.errors import TagpipeError, model_errors
@@ -411,6 +412,8 @@ def _from_kinematics(run: _Run, cfg: RunConfig, kin: Kinematics, fused: Fused,
         sens = band_sensitivity(swimmer, gait,
                                 cfg.energetics, kin, strokes.strokes.speed_mps,
                                 workers=effective_workers(cfg.dynamics.workers))
+        kin, response = band_response(kin, swimmer, params, gait, cfg.dynamics, cfg.energetics,
+                                      (strokes.strokes.t_start_s, strokes.strokes.t_end_s))
     with run.timed("energetics"):
         swimmer_mass, s_wet, rho = _animal_constants(swimmer)
         table = te.stroke_energetics_table(
@@ -420,7 +423,7 @@ def _from_kinematics(run: _Run, cfg: RunConfig, kin: Kinematics, fused: Fused,
             config=cfg.energetics, qc=qc, damage_window=deployment_damage_window(
                 cfg.energetics, fused, strokes, control=gait.control,
                 speed_gain_scale=cfg.dynamics.speed_gain_scale),
-            kinematics=kin, tag_model_std=cfg.bending.tag_model_std)
+            kinematics=kin, tag_model_std=cfg.bending.tag_model_std, response=response)
     plaus = plausibility_table(energetics=table, fused=fused, strokes=strokes, choice=choice,
                                mass_kg=swimmer_mass, quality_flags=te.QUALITY_FLAGS)
     logger.info("plausibility:\n  %s", "\n  ".join(plaus.lines()))

@@ -153,7 +153,8 @@ def build_model(model_params=None, config: DynamicsConfig | None = None, *, path
 
 
 def run_model(kinematics: Kinematics, model_params=None, gait_params=None,
-              config: DynamicsConfig | None = None, *, model=None) -> ModelSeries:
+              config: DynamicsConfig | None = None, *, model=None,
+              start_model=None) -> ModelSeries:
     """The tag-driven model run of one deployment (module docstring).
 
     Parameters
@@ -168,6 +169,10 @@ def run_model(kinematics: Kinematics, model_params=None, gait_params=None,
     model : tagpipe.model.swimmer.SwimmerModel, optional
         The deployment's swimmer (:func:`build_model`); default: built from ``model_params``
         and ``config``.
+    start_model : tagpipe.model.swimmer.SwimmerModel, optional
+        The swimmer whose steady states start the segments (default ``model``): a variant of the
+        deployment's swimmer (:mod:`tagpipe.stages.energetics.inverse_response`) starts from the
+        deployment's table, which the segments' warm-up forgets, instead of searching its own.
 
     Returns
     -------
@@ -204,7 +209,8 @@ def run_model(kinematics: Kinematics, model_params=None, gait_params=None,
     speed = pick(kin.target_speed_mps)
     table = None
     if cfg.steady_start and kin.swimming.any():
-        table = steady_table(model, gp, _table_speeds_bl_s(kin, L), workers=workers,
+        table = steady_table(model if start_model is None else start_model, gp,
+                             _table_speeds_bl_s(kin, L), workers=workers,
                              max_cycles=cfg.steady_max_cycles)
         pmp = np.interp(speed, table.speed_mps, table.mean_pitch_rad - table.path_angle_rad)
     else:

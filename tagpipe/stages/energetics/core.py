@@ -54,6 +54,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from tagpipe.stages.energetics.bands import amplitude_power_bands, deployment_rel_std
 from tagpipe.stages.energetics.damage_window import DAMAGE_KINDS, damaged_strokes
 from tagpipe.errors import ConfigError
 from tagpipe.kinematics import ModelSeries
@@ -101,6 +102,33 @@ class EnergeticsConfig:
         the same model segment (the driven run's state and controllers carry the damage); None:
         derived from the speed loop's settling to 2 % with the run's gains
         (:mod:`tagpipe.stages.energetics.damage_window`; 61 strokes at K_P = 4, K_I = 0.5) [-].
+    prior_mass_rel_std : float
+        Relative σ of the animal's mass in the power band (:mod:`tagpipe.stages.energetics.bands`):
+        0.10, assumed — adults of one length differ in mass by body condition (blubber) by about
+        this much; 0 for an animal of known mass [-].
+    prior_fluke_area_rel_std : float
+        Relative σ of the fluke's area at its aspect ratio: 0.10, assumed — the parameter sets'
+        areas are single published or allometric animals [-].
+    prior_stiffness_rel_std : float
+        Relative σ of the ball-vertebra stiffness: 0.30, assumed — the stiffnesses are assumed
+        values (``[spring]`` of the parameter files) and their frequency law a calibration with
+        σ 1 on the exponent [-].
+    band_model_rel_std : float
+        Relative σ of the model's reconstruction of one stroke in the tag-driven band
+        (:mod:`tagpipe.stages.energetics.bands`) [-].  Calibration: model-driven synthetic
+        deployment, 30 min, ``--amplitude-variation 0.3``, seed 11 (never the acceptance seeds
+        1–3), with and without a speed sensor, priors 0 (the synthetic animal is the parameter
+        set), ``[bending] tag_model_std = 0.025``: the smallest of 0, 0.02, 0.03, 0.04 whose
+        joint-power ±3σ band holds ≥ 97 % of the true strokes in both files with a margin:
+        0.03 (±1σ 0.707 / 0.759, ±3σ 0.974 / 0.973; 0.02: ±3σ 0.970 / 0.970, at the bar; 0:
+        0.966 / 0.965); σ 0.01, the grid's step.
+    response_windows : int
+        Stretches of the record the band's inverse response is measured on
+        (:mod:`tagpipe.stages.energetics.inverse_response`); 0: no response runs, the band
+        without the priors (and, tag-driven, without the fused speed's level) [-].
+    response_window_s : float
+        Length of each stretch, × ``[dynamics] segment_frequency_hz`` / f for strokes slower
+        than that, as the driven run's segments [s].
     """
 
     band_method: str = "steady"
@@ -112,6 +140,17 @@ class EnergeticsConfig:
     proxy_highpass_fraction: float = 0.5
     damage_reach_s: float | None = None
     damage_memory_strokes: float | None = None
+    prior_mass_rel_std: float = 0.10
+    prior_fluke_area_rel_std: float = 0.10
+    prior_stiffness_rel_std: float = 0.30
+    band_model_rel_std: float = 0.03
+    response_windows: int = 3
+    response_window_s: float = 60.0
+
+    def prior_rel_std(self) -> dict:
+        """Prior parameter name → relative σ [-] (:data:`tagpipe.stages.energetics.inverse_response.PARAMETERS`)."""
+        return {"mass": self.prior_mass_rel_std, "fluke_area": self.prior_fluke_area_rel_std,
+                "stiffness": self.prior_stiffness_rel_std}
 
     def __post_init__(self):
         def check(cond, field, msg):
@@ -123,7 +162,10 @@ class EnergeticsConfig:
                             "min_power_fraction": "[0, 1)", "max_speed_rel_std": "> 0",
                             "max_speed_mismatch": "> 0", "proxy_highpass_fraction": "(0, 1)",
                             "damage_reach_s": ">= 0 or None",
-                            "damage_memory_strokes": ">= 0 or None"},
+                            "damage_memory_strokes": ">= 0 or None",
+                            "prior_mass_rel_std": "[0, 1)", "prior_fluke_area_rel_std": "[0, 1)",
+                            "prior_stiffness_rel_std": "[0, 1)", "band_model_rel_std": "[0, 1)",
+                            "response_windows": "integer >= 0", "response_window_s": "> 0"},
                      table="energetics", error=ConfigError)
 
 
@@ -330,7 +372,8 @@ def stroke_energetics_table(strokes: StrokeTable, fused, model: ModelSeries, *,
                             outside_calibration: bool = False,
                             config: EnergeticsConfig | None = None,
                             qc=None, damage_window: tuple[float, float] | None = None,
-                            kinematics=None, tag_model_std: float = 0.025) -> EnergeticsTable:
+                            kinematics=None, tag_model_std: float = 0.025,
+                            response=None) -> EnergeticsTable:
     """One row per stroke (columns in :class:`EnergeticsTable`).
 
     Parameters
@@ -362,6 +405,9 @@ def stroke_energetics_table(strokes: StrokeTable, fused, model: ModelSeries, *,
         the amplitude is reported as the gait law's.
     tag_model_std : float
         Relative σ of the observation model (``[bending] tag_model_std``) [-].
+    response : tagpipe.stages.energetics.inverse_response.InverseResponse, optional
+        The inverse's response to the priors and the fused speed's level, for the band
+        (:mod:`tagpipe.stages.energetics.bands`); None: the band without them.
     """
     cfg = config or EnergeticsConfig()
     n = len(strokes)
@@ -431,19 +477,25 @@ def stroke_energetics_table(strokes: StrokeTable, fused, model: ModelSeries, *,
         n_t, n_j = sensitivity.exponents(speed)
     else:
         n_t = n_j = nan.copy()
+    priors = cfg.prior_rel_std()
     with np.errstate(invalid="ignore", divide="ignore"):
         rel = speed_std / speed
-        # positive work: the joint power's exponent
-        for key, exponent, unit in (("thrust_power", n_t, "W"), ("joint_power", n_j, "W"),
-                                    ("positive_work", n_j, "J")):
+        # positive work: the joint power's exponent; the priors in quadrature (bands module)
+        for key, exponent, unit, law in (("thrust_power", n_t, "W", "thrust_power"),
+                                         ("joint_power", n_j, "W", "joint_power"),
+                                         ("positive_work", n_j, "J", "joint_power")):
             p = model_cols[f"{key}_{unit}"]
-            half = np.abs(p) * exponent * rel
+            par = response.parameter_exponents[law] if response is not None else {}
+            half = np.abs(p) * deployment_rel_std(exponent * rel, 1.0, par,
+                                                  priors if response is not None else {})
             model_cols[f"{key}_lo_{unit}"] = p - half
             model_cols[f"{key}_hi_{unit}"] = p + half
     cols["thrust_power_speed_exponent"] = n_t
     cols["joint_power_speed_exponent"] = n_j
     amp_cols, amp_quality = _amplitude(strokes, fused, kinematics, model, speed, speed_std,
-                                       model_cols, tag_model_std)
+                                       model_cols, tag_model_std, response,
+                                       priors if response is not None else {},
+                                       cfg.band_model_rel_std)
     model_cols.update({k: amp_cols.pop(k) for k in ("model_pitch_amplitude_rad",
                                                     "tag_signal_residual")})
     cols.update(amp_cols)
@@ -482,11 +534,11 @@ def stroke_energetics_table(strokes: StrokeTable, fused, model: ModelSeries, *,
     return table
 
 
-def _amplitude(strokes, fused, kinematics, model, speed, speed_std, model_cols, tag_model_std):
+def _amplitude(strokes, fused, kinematics, model, speed, speed_std, model_cols, tag_model_std,
+               response, priors, model_std):
     """Amplitude columns and their bits; a tag-driven amplitude's band replaces the speed band
     in ``model_cols``."""
     from tagpipe.stages.bending.amplitude_columns import amplitude_columns
-    from tagpipe.stages.energetics.bands import amplitude_power_bands
 
     cols, quality = amplitude_columns(strokes.t_start_s, strokes.t_end_s, fused, kinematics, model,
                                       speed_mps=speed, speed_std_mps=speed_std,
@@ -498,9 +550,16 @@ def _amplitude(strokes, fused, kinematics, model, speed, speed_std, model_cols, 
         for key, unit, law in (("thrust_power", "W", "thrust_power"),
                                ("joint_power", "W", "joint_power"),
                                ("positive_work", "J", "joint_power")):
+            with np.errstate(invalid="ignore", divide="ignore"):
+                dep = (np.zeros(speed.shape) if response is None else deployment_rel_std(
+                    speed_std / speed, response.speed_exponents[law],
+                    response.parameter_exponents[law], priors))
+            n_a = float(exponents.get(law, np.nan) or np.nan)
+            if response is not None and np.isfinite(response.amplitude_exponents[law]):
+                n_a = response.amplitude_exponents[law]
             lo, hi = amplitude_power_bands(model_cols[f"{key}_{unit}"], cols["amplitude_scale"],
-                                           cols["amplitude_scale_std"],
-                                           float(exponents.get(law, np.nan) or np.nan))
+                                           cols["amplitude_scale_std"], n_a,
+                                           deployment_std=dep, model_std=model_std)
             model_cols[f"{key}_lo_{unit}"], model_cols[f"{key}_hi_{unit}"] = lo, hi
     return cols, quality
 

@@ -47,9 +47,12 @@ COLUMN_MEANINGS: Mapping[str, str] = MappingProxyType({
                         "fluke-efficiency estimates describe; empty with efficiency or where the "
                         "fluke's work on the water is not positive.",
     "cost_of_transport_J_per_kg_m": "Cost of transport ⟨Σ P_j⟩ / (M ⟨U⟩).",
-    "thrust_power_lo_W": "Thrust power − 1σ: from the fused speed's uncertainty, "
-                         "σ_P = |P| n σ_U / U, with the gait-law amplitude; from the amplitude "
-                         "scale's σ (a seeded Monte Carlo, P ∝ a^n_a) with the tag's amplitude.",
+    "thrust_power_lo_W": "Thrust power − 1σ. With the tag's amplitude: a seeded Monte Carlo "
+                         "of the amplitude scale's σ (P ∝ a^n_a) times a log-normal factor for "
+                         "the fused speed's level and the priors on mass, fluke area and "
+                         "ball-vertebra stiffness, through the inverse's measured response. "
+                         "With the gait-law amplitude: σ_P = |P| n σ_U / U and the priors, in "
+                         "quadrature (stages/energetics/bands.py).",
     "thrust_power_hi_W": "Thrust power + 1σ (as thrust_power_lo_W).",
     "joint_power_lo_W": "Joint power − 1σ (as thrust_power_lo_W).",
     "joint_power_hi_W": "Joint power + 1σ (as thrust_power_lo_W).",
