@@ -158,3 +158,59 @@ def test_sample_band_carries_the_inverse_response(tmp_path):
     assert np.all(width >= 0.9 * dep[ok])
     assert np.all(df["joint_power_lo_W"][ok] < df["joint_power_W"][ok])
     assert np.all(df["joint_power_W"][ok] < df["joint_power_hi_W"][ok])
+
+
+def _driven_record(tmp_path, params, name):
+    """A model-driven 5-min record (seed 5, speed sensor, ±30 % amplitude variation) of the
+    animal ``params`` processed with the packaged parameter set: (strokes table, truth, band
+    response)."""
+    import json
+
+    import h5py
+    import pandas as pd
+
+    from tagpipe.io.write_animaltags import write_animaltags_netcdf
+    from tagpipe.run.pipeline import process_deployment
+    from tagpipe.run.run_config import RunConfig
+    from tagpipe.stages.bending.config import BendingConfig
+    from tagpipe.synth.model_driven import deployment_from_run, simulate_model_plan
+
+    model, cfg, _, run = simulate_model_plan(300.0, 5, model=build_swimmer(params),
+                                             amplitude_variation=0.3)
+    res = deployment_from_run(model, cfg, run, seed=5, speed_sensor=True)
+    path = tmp_path / f"{name}.nc"
+    write_animaltags_netcdf(res.deployment, path)
+    summary = process_deployment(path, RunConfig(bending=BendingConfig(amplitude_source="tag")),
+                                 tmp_path / name)
+    with h5py.File(next((tmp_path / name).rglob("*.tagpipe.h5")), "r") as f:
+        br = json.loads(f["kinematics"].attrs["record_json"])["band_response"]
+    return pd.read_csv(summary.strokes_csv_path), res.truth.tables["model_strokes"], br
+
+
+def _median_log_error(df, truth, law):
+    from tagpipe.synth.truth_compare import match_strokes
+
+    j, ok = match_strokes(truth["t_start_s"], truth["frequency_hz"], df["t_start_s"])
+    return float(np.nanmedian(np.log(np.asarray(truth[f"{law}_W"])[j[ok]]
+                                     / df[f"{law}_W"].to_numpy()[ok])))
+
+
+@pytest.mark.slow
+def test_a_heavier_animal_errs_as_the_response_predicts(tmp_path):
+    """Validation of the mass exponent on data it did not see: the same plan swum by the
+    parameter set's animal and by one 10 % heavier, both processed with the parameter set.  The
+    heavier animal's median log error exceeds the other's by what the response predicts,
+    n_mass ln 1.1 (measured: joint power 0.245 against 0.258 predicted, thrust power 0.226
+    against 0.232; the fluke area × 1.1 gives −0.071 / −0.070, the stiffness × 1.3 −0.128 /
+    −0.151), and the band with the default priors holds it (±3σ 100 %).  About 5 min."""
+    from tagpipe.synth.truth_compare import round_trip_figures
+
+    p = default_params()
+    base = _driven_record(tmp_path, p, "nominal")
+    heavy = _driven_record(tmp_path, variant_params(p, "mass", 1.1), "heavy")
+    for law in ("joint_power", "thrust_power"):
+        predicted = heavy[2]["parameter_exponents"][law]["mass"] * np.log(1.1)
+        assert predicted > 0.1
+        shift = _median_log_error(*heavy[:2], law) - _median_log_error(*base[:2], law)
+        assert shift == pytest.approx(predicted, rel=0.2), law
+    assert round_trip_figures(*heavy[:2])["band3"] >= 0.97

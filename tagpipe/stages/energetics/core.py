@@ -120,8 +120,8 @@ class EnergeticsConfig:
         1–3), with and without a speed sensor, priors 0 (the synthetic animal is the parameter
         set), ``[bending] tag_model_std = 0.025``: the smallest of 0, 0.02, 0.03, 0.04 whose
         joint-power ±3σ band holds ≥ 97 % of the true strokes in both files with a margin:
-        0.03 (±1σ 0.707 / 0.759, ±3σ 0.974 / 0.973; 0.02: ±3σ 0.970 / 0.970, at the bar; 0:
-        0.966 / 0.965); σ 0.01, the grid's step.
+        0.03 (±1σ 0.706 / 0.763, ±3σ 0.974 / 0.974; 0.02: ±3σ 0.970 / 0.971, at the bar; 0:
+        0.966 / 0.966); σ 0.01, the grid's step.
     response_windows : int
         Stretches of the record the band's inverse response is measured on
         (:mod:`tagpipe.stages.energetics.inverse_response`); 0: no response runs, the band
