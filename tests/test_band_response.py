@@ -63,6 +63,22 @@ def test_solved_response_without_the_loop_and_with_the_gait_law():
     assert np.isnan(par["joint_power"]["mass"]) and np.isnan(spd["joint_power"])
 
 
+def test_a_response_with_an_undefined_exponent_is_not_used():
+    from tagpipe.stages.energetics.inverse_response import InverseResponse, _usable
+
+    par = {law: {"mass": 3.0, "fluke_area": -0.1, "stiffness": np.nan}
+           for law in ("joint_power", "thrust_power")}
+    r = InverseResponse(parameter_exponents=par,
+                        speed_exponents={"joint_power": 0.3, "thrust_power": 0.9},
+                        amplitude_exponents={"joint_power": 1.8, "thrust_power": 1.6},
+                        slopes={}, mode="tag-loop", windows_s=[], strokes=100)
+    assert not _usable(r, {"mass": 0.1, "fluke_area": 0.1, "stiffness": 0.3})
+    # a prior with σ 0 needs no exponent
+    assert _usable(r, {"mass": 0.1, "fluke_area": 0.1, "stiffness": 0.0})
+    # and the band is never a silent NaN: as_dict is JSON-able with None for NaN
+    assert r.as_dict()["parameter_exponents"]["joint_power"]["stiffness"] is None
+
+
 def test_variant_parameter_sets_change_one_thing():
     p = default_params()
     base = build_swimmer(p)
@@ -135,7 +151,7 @@ def test_sample_band_carries_the_inverse_response(tmp_path):
     with h5py.File(h5, "r") as f:
         meta = json.loads(f["kinematics"].attrs["record_json"])
     br = meta["band_response"]
-    assert br["mode"] == "tag-loop" and br["strokes"] >= 100 and len(br["windows_s"]) == 3
+    assert br["mode"] == "tag-loop" and br["strokes"] >= 50 and len(br["windows_s"]) == 1
     for law in ("joint_power", "thrust_power"):
         assert all(np.isfinite(v) for v in br["parameter_exponents"][law].values())
         assert np.isfinite(br["speed_exponents"][law])
@@ -200,9 +216,9 @@ def test_a_heavier_animal_errs_as_the_response_predicts(tmp_path):
     """Validation of the mass exponent on data it did not see: the same plan swum by the
     parameter set's animal and by one 10 % heavier, both processed with the parameter set.  The
     heavier animal's median log error exceeds the other's by what the response predicts,
-    n_mass ln 1.1 (measured: joint power 0.245 against 0.258 predicted, thrust power 0.226
-    against 0.232; the fluke area × 1.1 gives −0.071 / −0.070, the stiffness × 1.3 −0.128 /
-    −0.151), and the band with the default priors holds it (±3σ 100 %).  About 5 min."""
+    n_mass ln 1.1 (measured: joint power 0.245 against 0.257 predicted, thrust power 0.226
+    against 0.231; the fluke area × 1.1 gives −0.071 / −0.070, the stiffness × 1.3 −0.128 /
+    −0.155), and the band with the default priors holds it (±3σ 100 %).  About 5 min."""
     from tagpipe.synth.truth_compare import round_trip_figures
 
     p = default_params()

@@ -81,7 +81,7 @@ def test_five_minute_amplitude_variation_round_trip(tmp_path):
 
 
 #: benchmarks/bench_amplitude_roundtrip.py prints every case's figures.  Joint-power band on seeds
-#: 1–3 (with / without a speed sensor): ±1σ 0.712 / 0.762, 0.734 / 0.782, 0.683 / 0.779; ±3σ
+#: 1–3 (with / without a speed sensor): ±1σ 0.715 / 0.767, 0.733 / 0.784, 0.686 / 0.777; ±3σ
 #: 0.977 / 0.981, 0.977 / 0.981, 0.972 / 0.978.  Before the response-run exponent and the model's
 #: σ, three of these six missed the bar (±1σ 0.802, 0.814; ±3σ 0.964).
 CASES = [(1, True), (1, False), (2, True), (2, False), (3, True), (3, False)]

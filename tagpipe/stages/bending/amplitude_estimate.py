@@ -43,7 +43,7 @@ import numpy as np
 
 __all__ = ["ObservationModel", "TagStrokeSignals", "AmplitudeEstimate", "tag_stroke_signals",
            "fit_fundamental", "smooth_amplitudes", "estimate_stroke_amplitudes", "amplitude_series",
-           "INDEPENDENT_RATE_HZ", "TAG_SCALE_RANGE"]
+           "stroke_means", "INDEPENDENT_RATE_HZ", "TAG_SCALE_RANGE"]
 
 #: A stroke whose pitch implies a scale outside [1/this, this] measures something else than the
 #: bending (a roll, a turn, a pitch change within the stroke): no tag measurement (assumed) [-].
@@ -323,3 +323,24 @@ def amplitude_series(time_s, t0, t1, scale, transition_fraction: float) -> np.nd
         x = (t[lo:hi] - (bnd[k - 1] - 0.5 * w)) / w
         out[lo:hi] = a[k - 1] + (a[k] - a[k - 1]) * x ** 3 * (10 - 15 * x + 6 * x * x)
     return out
+
+
+def stroke_means(t, x, t0, t1):
+    """Means of a series over intervals (trapezoid rule).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times, increasing [s].
+    x : ndarray, shape (n,)
+        Values [any unit].
+    t0, t1 : ndarray, shape (k,)
+        Interval starts and ends [s].
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        Mean of ``x`` over each interval [unit of ``x``].
+    """
+    c = np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1]) * np.diff(t))])
+    return (np.interp(t1, t, c) - np.interp(t0, t, c)) / np.maximum(t1 - t0, 1e-9)

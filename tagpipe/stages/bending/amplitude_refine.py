@@ -34,7 +34,7 @@ import logging
 import numpy as np
 
 from tagpipe.stages.bending.amplitude_estimate import (TAG_SCALE_RANGE, amplitude_series, fit_fundamental,
-                                        smooth_amplitudes)
+                                        smooth_amplitudes, stroke_means)
 from tagpipe.stages.bending.core import joint_series
 from tagpipe.stages.dynamics import build_model, run_model
 
@@ -92,27 +92,6 @@ def model_pitch_amplitudes(model, zeta, t0, t1) -> np.ndarray:
     t = np.asarray(model.time_s, dtype=float)
     pitch = np.where(np.asarray(model.valid, dtype=bool), np.asarray(model.pitch_rad, float), np.nan)
     return fit_fundamental(t, pitch, np.asarray(zeta, float), t0, t1)[0]
-
-
-def stroke_means(t, x, t0, t1):
-    """Means of a series over intervals (trapezoid rule).
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-        Sample times, increasing [s].
-    x : ndarray, shape (n,)
-        Values [any unit].
-    t0, t1 : ndarray, shape (k,)
-        Interval starts and ends [s].
-
-    Returns
-    -------
-    ndarray, shape (k,)
-        Mean of ``x`` over each interval [unit of ``x``].
-    """
-    c = np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1]) * np.diff(t))])
-    return (np.interp(t1, t, c) - np.interp(t0, t, c)) / np.maximum(t1 - t0, 1e-9)
 
 
 def stroke_powers(model, t0, t1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -12,15 +12,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from tagpipe.stages.bending.amplitude_estimate import ObservationModel, amplitude_series, estimate_stroke_amplitudes
+from tagpipe.stages.bending.amplitude_estimate import (ObservationModel, amplitude_series,
+                                                      estimate_stroke_amplitudes, stroke_means)
 from tagpipe.stages.bending.phase import stroke_phase
 
 __all__ = ["tag_amplitude_schedule"]
-
-
-def _stroke_means(t, x, t0, t1):
-    c = np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1]) * np.diff(t))])
-    return (np.interp(t1, t, c) - np.interp(t0, t, c)) / np.maximum(t1 - t0, 1e-9)
 
 
 def tag_amplitude_schedule(fused, t0, t1, time_s, speed_full_mps, *, model, gait_params,
@@ -65,10 +61,10 @@ def tag_amplitude_schedule(fused, t0, t1, time_s, speed_full_mps, *, model, gait
     # the acceleration as the driven run's feed-forward sees it (1-s smoothed gradient)
     accel = uniform_filter1d(np.gradient(v, h), max(1, int(round(1.0 / h))), mode="nearest")
     freq = 1.0 / (t1 - t0)
-    v_k, std_k = _stroke_means(tf, v, t0, t1), _stroke_means(tf, std, t0, t1)
+    v_k, std_k = stroke_means(tf, v, t0, t1), stroke_means(tf, std, t0, t1)
     est = estimate_stroke_amplitudes(
         fused, zeta, t0, t1, freq, v_k, std_k,
-        _stroke_means(tf, accel, t0, t1), obs, prior_std=config.amplitude_prior_std,
+        stroke_means(tf, accel, t0, t1), obs, prior_std=config.amplitude_prior_std,
         correlation=config.amplitude_stroke_correlation,
         speed_balance_std=config.speed_balance_std, tag_model_std=config.tag_model_std,
         touch_tolerance_s=config.touch_tolerance_s)

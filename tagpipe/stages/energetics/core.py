@@ -120,8 +120,8 @@ class EnergeticsConfig:
         1–3), with and without a speed sensor, priors 0 (the synthetic animal is the parameter
         set), ``[bending] tag_model_std = 0.025``: the smallest of 0, 0.02, 0.03, 0.04 whose
         joint-power ±3σ band holds ≥ 97 % of the true strokes in both files with a margin:
-        0.03 (±1σ 0.706 / 0.763, ±3σ 0.974 / 0.974; 0.02: ±3σ 0.970 / 0.971, at the bar; 0:
-        0.966 / 0.966); σ 0.01, the grid's step.
+        0.03 (±1σ 0.708 / 0.756, ±3σ 0.974 / 0.972; 0.02: ±3σ 0.970 / 0.969, at the bar; 0:
+        0.966 / 0.963); σ 0.01, the grid's step.
     response_windows : int
         Stretches of the record the band's inverse response is measured on
         (:mod:`tagpipe.stages.energetics.inverse_response`); 0: no response runs, the band
@@ -144,8 +144,8 @@ class EnergeticsConfig:
     prior_fluke_area_rel_std: float = 0.10
     prior_stiffness_rel_std: float = 0.30
     band_model_rel_std: float = 0.03
-    response_windows: int = 3
-    response_window_s: float = 60.0
+    response_windows: int = 1
+    response_window_s: float = 90.0
 
     def prior_rel_std(self) -> dict:
         """Prior parameter name → relative σ [-] (:data:`tagpipe.stages.energetics.inverse_response.PARAMETERS`)."""
@@ -372,7 +372,7 @@ def stroke_energetics_table(strokes: StrokeTable, fused, model: ModelSeries, *,
                             outside_calibration: bool = False,
                             config: EnergeticsConfig | None = None,
                             qc=None, damage_window: tuple[float, float] | None = None,
-                            kinematics=None, tag_model_std: float = 0.025,
+                            kinematics=None, tag_model_std: float | None = None,
                             response=None) -> EnergeticsTable:
     """One row per stroke (columns in :class:`EnergeticsTable`).
 
@@ -403,13 +403,18 @@ def stroke_energetics_table(strokes: StrokeTable, fused, model: ModelSeries, *,
         The run's bending profile: the amplitude columns and, for a tag-driven amplitude, the
         band (:mod:`tagpipe.stages.bending.amplitude_columns`, :mod:`tagpipe.stages.energetics.bands`); without it
         the amplitude is reported as the gait law's.
-    tag_model_std : float
-        Relative σ of the observation model (``[bending] tag_model_std``) [-].
+    tag_model_std : float, optional
+        Relative σ of the observation model (``[bending] tag_model_std``; default its default)
+        [-].
     response : tagpipe.stages.energetics.inverse_response.InverseResponse, optional
         The inverse's response to the priors and the fused speed's level, for the band
         (:mod:`tagpipe.stages.energetics.bands`); None: the band without them.
     """
     cfg = config or EnergeticsConfig()
+    if tag_model_std is None:
+        from tagpipe.stages.bending.config import BendingConfig
+
+        tag_model_std = BendingConfig().tag_model_std
     n = len(strokes)
     if n == 0:
         return EnergeticsTable.empty()

@@ -222,7 +222,7 @@ def _stroke_signals(model, kin, s0, s1) -> dict:
 
 
 def inverse_response(kinematics, swimmer, model_params, gait_params, dynamics_config, *,
-                     strokes_s, windows: int = 3, window_s: float = 60.0, step: float = 0.1,
+                     strokes_s, windows: int = 1, window_s: float = 90.0, step: float = 0.1,
                      amplitude_step: float = 0.05) -> InverseResponse | None:
     """Measure the response of module docstring on the deployment's final kinematics.
 
@@ -317,6 +317,18 @@ def inverse_response(kinematics, swimmer, model_params, gait_params, dynamics_co
                            strokes=used)
 
 
+def _usable(response: InverseResponse, priors: dict) -> bool:
+    """Every exponent the band needs is finite (a prior with σ 0 needs none)."""
+    for law in ("joint_power", "thrust_power"):
+        needed = [response.parameter_exponents[law].get(name, np.nan)
+                  for name, s in priors.items() if s > 0]
+        if response.mode == "tag-loop":
+            needed.append(response.speed_exponents[law])
+        if not np.all(np.isfinite(needed)):
+            return False
+    return True
+
+
 def band_response(kinematics, swimmer, model_params, gait_params, dynamics_config,
                   energetics_config, strokes_s):
     """The deployment's :func:`inverse_response` for its power band, recorded in the
@@ -340,6 +352,10 @@ def band_response(kinematics, swimmer, model_params, gait_params, dynamics_confi
     if response is None:
         logger.warning("power band without the parameter priors and the fused speed's level: "
                        "fewer than 10 strokes in the response stretches")
+    elif not _usable(response, ec.prior_rel_std()):
+        logger.warning("power band without the parameter priors and the fused speed's level: "
+                       "the response runs gave no finite exponents (%s)", response.as_dict())
+        response = None
     meta = {**dict(kinematics.meta), "band_response": None if response is None
             else response.as_dict()}
     return dataclasses.replace(kinematics, meta=meta), response
