@@ -150,6 +150,13 @@ def test_sample_band_carries_the_inverse_response(tmp_path):
     h5 = next((tmp_path / "out").rglob("*.tagpipe.h5"))
     with h5py.File(h5, "r") as f:
         meta = json.loads(f["kinematics"].attrs["record_json"])
+        # the tag signal the model predicts (its torso pitch) beside the one the tag measured
+        assert f["model/tag_pitch_rad"].attrs["units"] == "rad"
+        np.testing.assert_allclose(
+            f["model/tag_pitch_rad"][()],
+            np.interp(f["model/time_s"][()], f["fused/time_s"][()], f["fused/pitch_rad"][()]),
+            rtol=0, atol=1e-12)
+        assert f["model/pitch_rad"].shape == f["model/tag_pitch_rad"].shape
     br = meta["band_response"]
     assert br["mode"] == "tag-loop" and br["strokes"] >= 50 and len(br["windows_s"]) == 1
     for law in ("joint_power", "thrust_power"):

@@ -87,8 +87,13 @@ def kinematics_columns(kin: Kinematics) -> dict[str, tuple[np.ndarray, str]]:
     return cols
 
 
-def model_columns(ms: ModelSeries) -> dict[str, tuple[np.ndarray, str]]:
-    """Columns of the ``/model`` group (time_s first)."""
+def model_columns(ms: ModelSeries, fused=None) -> dict[str, tuple[np.ndarray, str]]:
+    """Columns of the ``/model`` group (time_s first).
+
+    With ``fused`` (:class:`tagpipe.stages.fusion.fused.Fused`), ``tag_pitch_rad`` is what the
+    tag measured — the fused pitch, interpolated onto the model's time base — beside the
+    model's torso pitch ``pitch_rad``, the tag signal the model predicts [rad].
+    """
     cols: dict[str, tuple[np.ndarray, str]] = {"time_s": (ms.time_s, "s")}
     _split("angle_rad", np.asarray(ms.joint_angle_rad), "rad", cols)
     _split("rate_rad_s", np.asarray(ms.joint_rate_rad_s), "rad/s", cols)
@@ -103,6 +108,9 @@ def model_columns(ms: ModelSeries) -> dict[str, tuple[np.ndarray, str]]:
         "drag_N": (ms.drag_N, "N"),
         "speed_mps": (ms.speed_mps, "m/s"),
         "pitch_rad": (ms.pitch_rad, "rad"),
+        **({} if fused is None else {"tag_pitch_rad": (np.interp(
+            np.asarray(ms.time_s, float), np.asarray(fused.time_s, float),
+            np.asarray(fused.pitch_rad, float), left=np.nan, right=np.nan), "rad")}),
         "notch_heave_m": (ms.notch_heave_m, "m"),
         "amplitude_correction": (ms.amplitude_correction, "1"),
         "valid": (np.asarray(ms.valid, dtype=np.int8), "1"),
@@ -225,7 +233,7 @@ def write_deployment_h5(path: str | os.PathLike, *, depid: str, input_path: str 
             else:
                 write_group(h5, "kinematics", {}, attrs={"reason": reason})
             if model is not None:
-                write_group(h5, "model", model_columns(model),
+                write_group(h5, "model", model_columns(model, fused),
                             attrs={"record_json": dict(model.meta)})
             else:
                 write_group(h5, "model", {}, attrs={"reason": reason})
