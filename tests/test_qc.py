@@ -298,3 +298,14 @@ def test_assess_any_record(a, fs, frame, with_depth):
     gaps = ~np.isfinite(a).all(axis=1)
     np.testing.assert_array_equal((flags & FLAG_BITS["gap"]) > 0, gaps | (
         with_depth & ~np.isfinite(np.abs(a[:, 0]))))
+
+
+def test_a_motionless_record_has_no_orientation_rather_than_a_nan_one():
+    """Found by test_assess_any_record: a constant accelerometer at 1 Hz with a constant depth
+    gave a shallow-method segment of NaN quality, and the merged table was NaN."""
+    import json
+    a = np.full((50, 3), 9.81)
+    sensors = {"A": Sensor("A", a, 1.0, "m/s^2", frame="tag", axes="FRD"),
+               "depth": Sensor("depth", np.abs(a[:, 0]), 1.0, "m")}
+    report = assess(Deployment("any", sensors))
+    json.dumps(report.as_dict(), allow_nan=False)

@@ -327,6 +327,13 @@ def _steep_segment(a: np.ndarray, fs: float, i_surf: slice, i_dive: slice, sign:
     return float(p0), float(r0), h0, quality
 
 
+def _usable(res) -> bool:
+    """A segment's estimate (three angles, then its quality) is usable when it exists and all
+    four are finite: a record without motion (a constant accelerometer) gives a NaN quality, and
+    a NaN weight would make the merged table NaN."""
+    return res is not None and bool(np.all(np.isfinite(np.asarray(res[:4], dtype=float))))
+
+
 def _shallow_segment(a: np.ndarray, vz: np.ndarray):
     """Tag orientation from a near-surface interval of roll-free shallow dives."""
     ok = np.isfinite(a).all(axis=1) & np.isfinite(vz)
@@ -452,7 +459,7 @@ def estimate_orientation(deployment: Deployment, config: OrientConfig | None = N
             if i_surf is None:
                 continue
             res = _steep_segment(a, fs, i_surf, i_dive, -1.0 if descent else 1.0)
-            if res is None:
+            if not _usable(res):
                 continue
             span = (min(i_surf.start, i_dive.start), max(i_surf.stop, i_dive.stop) - 1)
             cue = i_dive.start if descent else i_dive.stop - 1
@@ -478,7 +485,7 @@ def estimate_orientation(deployment: Deployment, config: OrientConfig | None = N
                 spans = [sp for sp, k in zip(spans, keep) if k]
         for s, e in spans:
             res = _shallow_segment(a[s:e], vz[s:e])
-            if res is None:
+            if not _usable(res):
                 continue
             segments.append(OrientationSegment(
                 "surface", float(t[s]), float(t[e - 1]), float(t[s]), *res[:3],
