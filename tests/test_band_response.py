@@ -237,3 +237,22 @@ def test_a_heavier_animal_errs_as_the_response_predicts(tmp_path):
         shift = _median_log_error(*heavy[:2], law) - _median_log_error(*base[:2], law)
         assert shift == pytest.approx(predicted, rel=0.2), law
     assert round_trip_figures(*heavy[:2])["band3"] >= 0.97
+
+
+def test_a_failed_response_run_costs_the_band_its_priors_not_the_deployment(monkeypatch, caplog):
+    from types import SimpleNamespace
+
+    from tagpipe.errors import ConfigError
+    from tagpipe.stages.energetics import inverse_response as ir
+    from tagpipe.stages.energetics.core import EnergeticsConfig
+
+    def fail(*args, **kwargs):
+        raise ConfigError("joint 3 must lie ahead of the ball vertebra", field="fluke.root_chord")
+
+    monkeypatch.setattr(ir, "inverse_response", fail)
+    kin = SimpleNamespace(meta={"amplitude": {"source": "tag"}})
+    with caplog.at_level("WARNING"):
+        out, response = ir.band_response(kin, object(), None, None, None, EnergeticsConfig(),
+                                         (np.zeros(1), np.ones(1)))
+    assert response is None and out is kin
+    assert "a response run failed" in caplog.text and "ball vertebra" in caplog.text

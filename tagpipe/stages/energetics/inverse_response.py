@@ -40,6 +40,8 @@ import logging
 
 import numpy as np
 
+from tagpipe.errors import TagpipeError
+
 logger = logging.getLogger(__name__)
 
 __all__ = ["InverseResponse", "band_response", "inverse_response", "variant_params", "solve_response",
@@ -346,9 +348,16 @@ def band_response(kinematics, swimmer, model_params, gait_params, dynamics_confi
     wanted = tag or any(v > 0 for v in ec.prior_rel_std().values())
     if swimmer is None or ec.response_windows == 0 or not wanted:
         return kinematics, None
-    response = inverse_response(kinematics, swimmer, model_params, gait_params, dynamics_config,
-                                strokes_s=strokes_s, windows=ec.response_windows,
-                                window_s=ec.response_window_s)
+    try:
+        response = inverse_response(kinematics, swimmer, model_params, gait_params,
+                                    dynamics_config, strokes_s=strokes_s,
+                                    windows=ec.response_windows, window_s=ec.response_window_s)
+    except TagpipeError as exc:
+        # a variant the parameter set does not allow (e.g. a fluke too large for its joints)
+        # costs the band its priors, not the deployment its results
+        logger.warning("power band without the parameter priors and the fused speed's level: "
+                       "a response run failed (%s)", exc)
+        return kinematics, None
     if response is None:
         logger.warning("power band without the parameter priors and the fused speed's level: "
                        "fewer than 10 strokes in the response stretches")
