@@ -30,7 +30,11 @@ the powers to first order::
 
 with ``n`` from the model itself (:mod:`tagpipe.stages.energetics.sensitivity`).  σ_U of a stroke is the mean of
 the smoother's per-sample σ over the stroke: the smoother's errors are correlated over far longer
-than a stroke, so averaging does not shrink them.  The band is ``P ∓ σ_P`` (``*_lo_W``, ``*_hi_W``).
+than a stroke, so averaging does not shrink them.  With the gait-law amplitude the band is
+``P ∓ σ_P`` (``*_lo_W``, ``*_hi_W``), with the parameter priors added in quadrature when the
+run measured their response; with the tag's amplitude it is the Monte Carlo band of
+:mod:`tagpipe.stages.energetics.bands` (amplitude σ, the model's per-stroke σ, the fused speed's
+level and the priors through the inverse, :mod:`tagpipe.stages.energetics.inverse_response`).
 
 Quality
 -------
@@ -491,6 +495,8 @@ def stroke_energetics_table(strokes: StrokeTable, fused, model: ModelSeries, *,
                                          ("positive_work", n_j, "J", "joint_power")):
             p = model_cols[f"{key}_{unit}"]
             par = response.parameter_exponents[law] if response is not None else {}
+            # the per-stroke speed term n σ_U/U enters as a relative σ with exponent 1 (a NaN n
+            # stays NaN: band_undefined)
             half = np.abs(p) * deployment_rel_std(exponent * rel, 1.0, par,
                                                   priors if response is not None else {})
             model_cols[f"{key}_lo_{unit}"] = p - half
