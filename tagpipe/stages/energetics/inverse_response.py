@@ -267,6 +267,8 @@ def inverse_response(kinematics, swimmer, model_params, gait_params, dynamics_co
         if dur.size else 1.0
     settle = SETTLE_S * stretch
     spans = response_windows(t0, t1, float(t[0]), float(t[-1]), windows, window_s * stretch)
+    if not spans:
+        return None
     base = swimmer.with_drag_factor(k_run)
     variants = {name: (lambda n=name: build_model(variant_params(model_params, n, 1 + step),
                                                   dynamics_config).with_drag_factor(k_run), step)
